@@ -1,0 +1,2 @@
+//! Stability certificates of the thesis (growth bounds, performance index α, minimal
+//! stabilising horizons, admissible sets, closed-loop monitor). See issue 5.

@@ -1,0 +1,16 @@
+//! nmpc: a code generator for nonlinear model predictive control.
+//!
+//! Write a model as ordinary Rust inside a module annotated with [`nmpc_model`]; the macro
+//! generates exact, simplified derivatives and an implementation of [`Model`] that the
+//! runtime's solvers use. `use nmpc::prelude::*;` brings the attribute and the runtime's
+//! public types into scope. See the README for the model language.
+#![warn(missing_docs)]
+
+pub use nmpc_macros::nmpc_model;
+pub use nmpc_runtime::*;
+
+/// The attribute and the runtime types a model file and a controller need.
+pub mod prelude {
+    pub use nmpc_macros::nmpc_model;
+    pub use nmpc_runtime::{Model, Sparsity, TimeDomain};
+}
