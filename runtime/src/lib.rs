@@ -7,8 +7,7 @@ pub mod certificates;
 pub mod model;
 
 pub use model::{
-    CodegenReport, KernelReport, Model, Sparsity, StageDerivatives, TerminalDerivatives,
-    TimeDomain,
+    CodegenReport, KernelReport, Model, Sparsity, StageDerivatives, TerminalDerivatives, TimeDomain,
 };
 
 /// Special functions called by generated kernels (`sinc` and its derivatives).

@@ -63,7 +63,11 @@ impl Sparsity {
     /// Whether entry `(row, col)` may be non-zero. For symmetric patterns pass any order:
     /// `(row, col)` and `(col, row)` are looked up as the upper-triangular entry.
     pub fn contains(&self, row: usize, col: usize, symmetric: bool) -> bool {
-        let (r, c) = if symmetric && row > col { (col, row) } else { (row, col) };
+        let (r, c) = if symmetric && row > col {
+            (col, row)
+        } else {
+            (row, col)
+        };
         match self {
             Sparsity::Dense => true,
             Sparsity::Entries(entries) => entries.binary_search(&(r, c)).is_ok(),
@@ -199,14 +203,7 @@ pub trait Model {
     }
 
     /// `out = ∂g/∂(x,u)`, `NG × (NX+NU)` column-major. Default: no path constraints.
-    fn path_constraints_jacobian(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        p: &[f64],
-        dt: f64,
-        out: &mut [f64],
-    ) {
+    fn path_constraints_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], dt: f64, out: &mut [f64]) {
         let _ = (x, u, p, dt, out);
     }
 
@@ -317,7 +314,10 @@ pub trait Model {
 
     /// Operation counts of the generated kernels (empty for hand-written models).
     fn codegen_report(&self) -> CodegenReport {
-        CodegenReport { model: Self::NAME, kernels: &[] }
+        CodegenReport {
+            model: Self::NAME,
+            kernels: &[],
+        }
     }
 }
 

@@ -16,7 +16,11 @@
 //! CLI calls the same functions on a source file.
 #![warn(missing_docs)]
 
+pub mod egraph;
 pub mod ir;
+pub mod options;
+
+pub use options::Options;
 
 use proc_macro2::TokenStream;
 

@@ -108,7 +108,6 @@ pub fn sinc_d3(z: f64) -> f64 {
     }
 }
 
-
 /// `sign(a)`: `1` for `a > 0`, `−1` for `a < 0`, and `0` at `a = 0` (unlike `f64::signum`,
 /// which returns `±1` for `±0`). It is the derivative convention of `|a|` at `0`.
 pub fn sign(a: f64) -> f64 {
@@ -174,8 +173,14 @@ mod tests {
         for i in -40..=40 {
             let z = i as f64 * 0.173;
             assert!((sinc_d1(z) - central(sinc, z, h)).abs() < 1e-9, "d1 at {z}");
-            assert!((sinc_d2(z) - central(sinc_d1, z, h)).abs() < 1e-9, "d2 at {z}");
-            assert!((sinc_d3(z) - central(sinc_d2, z, h)).abs() < 1e-9, "d3 at {z}");
+            assert!(
+                (sinc_d2(z) - central(sinc_d1, z, h)).abs() < 1e-9,
+                "d2 at {z}"
+            );
+            assert!(
+                (sinc_d3(z) - central(sinc_d2, z, h)).abs() < 1e-9,
+                "d3 at {z}"
+            );
         }
     }
 

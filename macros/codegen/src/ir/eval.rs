@@ -72,7 +72,12 @@ mod tests {
         let xs = [0.3];
         let us = [9.0, -0.7];
         let ps = [1.5];
-        let inputs = Inputs { x: &xs, u: &us, p: &ps, ..Default::default() };
+        let inputs = Inputs {
+            x: &xs,
+            u: &us,
+            p: &ps,
+            ..Default::default()
+        };
         let v = evaluate(&g, &[r, e], &inputs);
         let ev = (0.3f64 - 0.7).exp();
         assert_eq!(v[1], ev);

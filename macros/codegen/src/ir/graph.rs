@@ -151,7 +151,10 @@ impl Graph {
         }
         let id = NodeId(u32::try_from(self.nodes.len()).expect("graph exceeds u32::MAX nodes"));
         for child in node.children() {
-            assert!(child < id, "child {child:?} of a new node is not in the graph");
+            assert!(
+                child < id,
+                "child {child:?} of a new node is not in the graph"
+            );
         }
         self.nodes.push(node);
         self.index.insert(node, id);
@@ -385,7 +388,10 @@ struct Display<'a> {
 
 impl fmt::Display for Display<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let sub = |id| Display { graph: self.graph, id };
+        let sub = |id| Display {
+            graph: self.graph,
+            id,
+        };
         match self.graph.node(self.id) {
             Node::Const(c) => write!(f, "{}", c.value()),
             Node::Input(i) => match i {

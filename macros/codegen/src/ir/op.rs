@@ -434,7 +434,14 @@ mod tests {
                     continue;
                 };
                 let xs = [a];
-                let got = evaluate(&g, &[d], &Inputs { x: &xs, ..Default::default() })[0];
+                let got = evaluate(
+                    &g,
+                    &[d],
+                    &Inputs {
+                        x: &xs,
+                        ..Default::default()
+                    },
+                )[0];
                 let want = central(|t| op.eval(t), a);
                 assert!(close(got, want), "{op:?} at {a}: {got} vs {want}");
             }
@@ -454,11 +461,26 @@ mod tests {
                 let value = g.binary(op, x, y);
                 let [da, db] = op.partials(&mut g, x, y, value);
                 let xs = [a, b];
-                let got = evaluate(&g, &[da, db], &Inputs { x: &xs, ..Default::default() });
+                let got = evaluate(
+                    &g,
+                    &[da, db],
+                    &Inputs {
+                        x: &xs,
+                        ..Default::default()
+                    },
+                );
                 let want_a = central(|t| op.eval(t, b), a);
                 let want_b = central(|t| op.eval(a, t), b);
-                assert!(close(got[0], want_a), "{op:?} d/da at ({a},{b}): {} vs {want_a}", got[0]);
-                assert!(close(got[1], want_b), "{op:?} d/db at ({a},{b}): {} vs {want_b}", got[1]);
+                assert!(
+                    close(got[0], want_a),
+                    "{op:?} d/da at ({a},{b}): {} vs {want_a}",
+                    got[0]
+                );
+                assert!(
+                    close(got[1], want_b),
+                    "{op:?} d/db at ({a},{b}): {} vs {want_b}",
+                    got[1]
+                );
             }
         }
     }
@@ -473,7 +495,14 @@ mod tests {
         let ab = g.unary(UnaryOp::Abs, x);
         let dabs = UnaryOp::Abs.derivative(&mut g, x, ab).unwrap();
         let xs = [0.0, 0.0];
-        let v = evaluate(&g, &[da, db, dabs], &Inputs { x: &xs, ..Default::default() });
+        let v = evaluate(
+            &g,
+            &[da, db, dabs],
+            &Inputs {
+                x: &xs,
+                ..Default::default()
+            },
+        );
         assert_eq!(v, vec![1.0, 0.0, 0.0]);
     }
 
