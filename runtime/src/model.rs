@@ -70,7 +70,10 @@ impl Sparsity {
         };
         match self {
             Sparsity::Dense => true,
-            Sparsity::Entries(entries) => entries.binary_search(&(r, c)).is_ok(),
+            // The entries are sorted by column, then row: search with that key order.
+            Sparsity::Entries(entries) => entries
+                .binary_search_by_key(&(c, r), |&(row, col)| (col, row))
+                .is_ok(),
         }
     }
 
@@ -339,5 +342,16 @@ mod tests {
         assert!(!P.contains(2, 1, false));
         assert!(!P.contains(1, 1, true));
         assert_eq!(P.entries(3, 3, true).count(), 2);
+    }
+
+    #[test]
+    fn lookup_follows_the_column_major_order_of_the_entries() {
+        // Sorted by column, then row, which is not the tuple order.
+        const P: Sparsity = Sparsity::Entries(&[(0, 0), (2, 0), (1, 1), (0, 2)]);
+        for &(r, c) in &[(0, 0), (2, 0), (1, 1), (0, 2)] {
+            assert!(P.contains(r, c, false), "({r}, {c})");
+        }
+        assert!(!P.contains(1, 0, false));
+        assert!(!P.contains(2, 2, false));
     }
 }

@@ -1,0 +1,213 @@
+//! Closed-loop simulation: solve, apply the first control to a plant, repeat.
+//!
+//! At each step `n` the controller solves the OCP from the measured state `x(n)` and the
+//! plant receives the MPC feedback `μ_N(x(n)) = u*(0)` (thesis §2.1.2, control horizon
+//! `m = 1`): `x(n+1) = plant(x(n), u*(0))`. The record keeps what the stability analysis of
+//! the thesis needs: the value function `V_N(x(n))` and the running cost
+//! `ℓ(x(n), μ_N(x(n)))` of every step (e.g. to check the relaxed Lyapunov inequality
+//! `V_N(x(n+1)) ≤ V_N(x(n)) − α ℓ(x(n), μ_N(x(n)))`, eq. 2.37).
+//!
+//! In [`SqpMode::RealTimeIteration`] each step is a feedback on the prepared QP, and the
+//! preparation of the next step runs right after the control is applied (timed
+//! separately, as it would overlap with the plant's motion on a real system).
+
+use std::time::{Duration, Instant};
+
+use crate::layout::OcpDims;
+use crate::model::Model;
+use crate::qp::QpSolver;
+use crate::solution::{SolveError, SolveStatus, Timing};
+use crate::sqp::{Sqp, SqpMode};
+
+/// Options of [`simulate`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Simulation {
+    /// Maximum number of closed-loop steps.
+    pub max_steps: usize,
+    /// Stop at the first solve whose status has no usable iterate
+    /// ([`SolveStatus::has_iterate`]); otherwise its `u_0` is applied anyway.
+    pub stop_on_failure: bool,
+}
+
+impl Default for Simulation {
+    fn default() -> Self {
+        Self {
+            max_steps: 1000,
+            stop_on_failure: false,
+        }
+    }
+}
+
+/// Why a simulation ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// The user's stopping criterion held.
+    Criterion,
+    /// `max_steps` were simulated.
+    StepLimit,
+    /// A solve failed and `stop_on_failure` was set.
+    SolverFailure,
+    /// The plant returned a non-finite state (it is recorded; no further solve).
+    NonFinitePlant,
+}
+
+/// Everything recorded along a closed loop. Step `n` has state `x(n)`, control `u(n)`,
+/// value `V_N(x(n))`, running cost `ℓ(x(n), u(n))`, status, iterations and timing;
+/// the states include the final one, `x(steps)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedLoopRecord {
+    nx: usize,
+    nu: usize,
+    /// `x(0), …, x(steps)`, flattened (`(steps+1)·NX`).
+    pub states: Vec<f64>,
+    /// `u(0), …, u(steps−1)`, flattened.
+    pub controls: Vec<f64>,
+    /// `V_N(x(n))`: the objective of each solve.
+    pub value_function: Vec<f64>,
+    /// `ℓ(x(n), u(n), p_0)`: the running cost of the applied control.
+    pub stage_cost: Vec<f64>,
+    /// Status of each solve.
+    pub status: Vec<SolveStatus>,
+    /// SQP iterations of each solve.
+    pub iterations: Vec<usize>,
+    /// Timing of each solve (for real-time iterations: of the feedback phase, whose
+    /// `preparation` field is the preparation that built its QP).
+    pub timing: Vec<Timing>,
+    /// Real-time iteration: the preparation run after each step (zero otherwise).
+    pub preparation: Vec<Duration>,
+    /// Why the simulation ended.
+    pub stop: StopReason,
+}
+
+impl ClosedLoopRecord {
+    /// Number of steps simulated (controls applied).
+    pub fn steps(&self) -> usize {
+        self.value_function.len()
+    }
+
+    /// The state `x(n)`, `n = 0..=steps`.
+    pub fn x(&self, n: usize) -> &[f64] {
+        &self.states[OcpDims::block(n, self.nx)]
+    }
+
+    /// The control `u(n)`, `n = 0..steps`.
+    pub fn u(&self, n: usize) -> &[f64] {
+        &self.controls[OcpDims::block(n, self.nu)]
+    }
+
+    /// The last state.
+    pub fn final_state(&self) -> &[f64] {
+        self.x(self.steps())
+    }
+}
+
+/// Simulates the closed loop with the model itself as plant
+/// (`x⁺ = f(x, u, p_0)` with the current stage-0 parameters).
+///
+/// `stop(n, x(n))` is asked before every solve and for the final state; the simulation
+/// ends when it returns `true` or after `options.max_steps` steps.
+pub fn simulate<M: Model, Q: QpSolver>(
+    sqp: &mut Sqp<M, Q>,
+    x0: &[f64],
+    options: &Simulation,
+    stop: impl FnMut(usize, &[f64]) -> bool,
+) -> Result<ClosedLoopRecord, SolveError> {
+    simulate_with_plant(sqp, x0, options, ModelPlant, stop)
+}
+
+/// The plant of [`simulate`]: the controller's own model.
+struct ModelPlant;
+
+/// A plant `x⁺ = plant(x, u)`, writing `x⁺` into the third argument.
+pub trait Plant<M: Model> {
+    /// Writes the successor of `x` under `u` into `next`; `sqp` gives access to the
+    /// controller's model and parameters.
+    fn step<Q: QpSolver>(&mut self, sqp: &Sqp<M, Q>, x: &[f64], u: &[f64], next: &mut [f64]);
+}
+
+impl<M: Model> Plant<M> for ModelPlant {
+    fn step<Q: QpSolver>(&mut self, sqp: &Sqp<M, Q>, x: &[f64], u: &[f64], next: &mut [f64]) {
+        let ocp = sqp.ocp();
+        ocp.model()
+            .dynamics(x, u, ocp.stage_params_of(0), ocp.interval(), next);
+    }
+}
+
+impl<M: Model, F: FnMut(&[f64], &[f64], &mut [f64])> Plant<M> for F {
+    fn step<Q: QpSolver>(&mut self, _: &Sqp<M, Q>, x: &[f64], u: &[f64], next: &mut [f64]) {
+        self(x, u, next)
+    }
+}
+
+/// Simulates the closed loop with a given plant: any `FnMut(x, u, x⁺_out)` (or
+/// [`Plant`]), e.g. a model with disturbances or a finer integrator.
+pub fn simulate_with_plant<M: Model, Q: QpSolver>(
+    sqp: &mut Sqp<M, Q>,
+    x0: &[f64],
+    options: &Simulation,
+    mut plant: impl Plant<M>,
+    mut stop: impl FnMut(usize, &[f64]) -> bool,
+) -> Result<ClosedLoopRecord, SolveError> {
+    let d = sqp.ocp().dims();
+    let rti = sqp.settings().mode == SqpMode::RealTimeIteration;
+    let mut record = ClosedLoopRecord {
+        nx: d.nx,
+        nu: d.nu,
+        states: x0.to_vec(),
+        controls: Vec::new(),
+        value_function: Vec::new(),
+        stage_cost: Vec::new(),
+        status: Vec::new(),
+        iterations: Vec::new(),
+        timing: Vec::new(),
+        preparation: Vec::new(),
+        stop: StopReason::StepLimit,
+    };
+    let mut x = x0.to_vec();
+    let mut next = vec![0.0; d.nx];
+    let mut u = vec![0.0; d.nu];
+    for n in 0..options.max_steps {
+        if stop(n, &x) {
+            record.stop = StopReason::Criterion;
+            return Ok(record);
+        }
+        let sol = sqp.solve(&x)?;
+        let (status, objective, iterations, timing) =
+            (sol.status, sol.objective, sol.iterations, sol.timing);
+        u.copy_from_slice(sol.u(0));
+        let ocp = sqp.ocp();
+        let cost = ocp
+            .model()
+            .stage_cost(&x, &u, ocp.stage_params_of(0), ocp.interval());
+        plant.step(sqp, &x, &u, &mut next);
+        record.controls.extend_from_slice(&u);
+        record.value_function.push(objective);
+        record.stage_cost.push(cost);
+        record.status.push(status);
+        record.iterations.push(iterations);
+        record.timing.push(timing);
+        record.states.extend_from_slice(&next);
+        let prepared = if rti {
+            let t = Instant::now();
+            // A failed preparation shows up as the next step's status.
+            let _ = sqp.prepare();
+            t.elapsed()
+        } else {
+            Duration::ZERO
+        };
+        record.preparation.push(prepared);
+        if !next.iter().all(|v| v.is_finite()) {
+            record.stop = StopReason::NonFinitePlant;
+            return Ok(record);
+        }
+        if options.stop_on_failure && !status.has_iterate() {
+            record.stop = StopReason::SolverFailure;
+            return Ok(record);
+        }
+        std::mem::swap(&mut x, &mut next);
+    }
+    if stop(options.max_steps, &x) {
+        record.stop = StopReason::Criterion;
+    }
+    Ok(record)
+}

@@ -1,0 +1,187 @@
+//! The QP subproblem of one SQP iteration and the backends that solve it.
+//!
+//! Each SQP iteration linearises the OCP at the iterate `w` and asks for the step `Δw` that
+//! solves the stage-structured quadratic program
+//!
+//! ```text
+//! min_Δw  ½ Σ_k Δz_kᵀ H_k Δz_k + ½ Δx_Nᵀ H_N Δx_N + gᵀ Δw
+//! s.t.    Δx_0                              = r_0
+//!         Δx_{k+1} − A_k Δx_k − B_k Δu_k    = r_{k+1}          k = 0..N−1
+//!         lower ≤ Δw ≤ upper                                   (finite entries only)
+//!         glo_k ≤ G_k Δz_k ≤ ghi_k                              k = 0..N−1
+//!         gtlo ≤ G_T Δx_N ≤ gthi
+//! ```
+//!
+//! with `[A_k | B_k] = ∂f/∂(x,u)` and `r_{k+1} = f(x_k, u_k) − x_{k+1}` (the shooting
+//! defect). The [`QpStructure`] (dimensions, structural non-zeros, which bounds are
+//! finite) is fixed when the solver is built; each iteration passes new values as a
+//! [`QpData`]. Keeping the stage structure in the interface (instead of one sparse matrix)
+//! is what lets a structure-exploiting backend, e.g. a Riccati recursion over the stages,
+//! sit next to the general sparse interior-point backend [`ClarabelQp`].
+//!
+//! # Multiplier convention
+//! The QP Lagrangian is `½ΔᵀHΔ + gᵀΔ + λᵀ(EΔ − r) + Σ_i ν_i (a_iᵀΔ − b_i)`, where `E` is
+//! the equality matrix above and each two-sided inequality carries one *signed*
+//! multiplier `ν_i`: positive when the upper side is active (`b_i` = upper bound),
+//! negative when the lower side is. Stationarity then reads `HΔ + g + Eᵀλ + Σ_i ν_i a_i = 0`.
+
+mod clarabel;
+
+use std::time::Instant;
+
+pub use self::clarabel::{ClarabelQp, ClarabelSettings};
+use crate::layout::OcpDims;
+
+/// Dimensions and structural non-zeros of the stage-structured QP, fixed at set-up.
+///
+/// Patterns list `(row, column)` entries sorted by column, then row; Hessian patterns hold
+/// the upper triangle only. Entries outside a pattern are ignored (treated as zero).
+#[derive(Clone, Debug, PartialEq)]
+pub struct QpStructure {
+    /// Problem dimensions.
+    pub dims: OcpDims,
+    /// Upper triangle of each stage Hessian block `H_k` (`(NX+NU)²`).
+    pub stage_hessian: Vec<(usize, usize)>,
+    /// Upper triangle of the terminal block `H_N` (`NX²`).
+    pub terminal_hessian: Vec<(usize, usize)>,
+    /// Entries of `[A_k | B_k]` (`NX × (NX+NU)`).
+    pub dynamics_jacobian: Vec<(usize, usize)>,
+    /// Entries of `G_k` (`NG × (NX+NU)`).
+    pub path_jacobian: Vec<(usize, usize)>,
+    /// Entries of `G_T` (`NGT × NX`).
+    pub terminal_jacobian: Vec<(usize, usize)>,
+    /// Per variable of `w`: whether its lower step bound is finite.
+    pub lower_finite: Vec<bool>,
+    /// Per variable of `w`: whether its upper step bound is finite.
+    pub upper_finite: Vec<bool>,
+    /// Per stage and path constraint (`N·NG`, stage-major): lower side finite.
+    pub path_lower_finite: Vec<bool>,
+    /// Per stage and path constraint: upper side finite.
+    pub path_upper_finite: Vec<bool>,
+    /// Per terminal constraint: lower side finite.
+    pub terminal_lower_finite: Vec<bool>,
+    /// Per terminal constraint: upper side finite.
+    pub terminal_upper_finite: Vec<bool>,
+}
+
+/// The numerical values of one QP (see the [module documentation](self) for the problem).
+///
+/// Dense blocks are column-major and stored stage after stage. Bound entries whose side is
+/// not finite in the [`QpStructure`] are ignored.
+#[derive(Clone, Copy, Debug)]
+pub struct QpData<'a> {
+    /// `N` blocks `H_k` (`(NX+NU)²` each), then `H_N` (`NX²`); full symmetric storage.
+    pub hessian: &'a [f64],
+    /// Gradient `g` of the objective, one entry per variable of `w`.
+    pub gradient: &'a [f64],
+    /// `N` blocks `[A_k | B_k]`, `NX × (NX+NU)` each.
+    pub dynamics_jacobian: &'a [f64],
+    /// Right-hand sides `r_0, r_1, …, r_N` (`(N+1)·NX`).
+    pub residual: &'a [f64],
+    /// Lower step bounds, one per variable.
+    pub lower: &'a [f64],
+    /// Upper step bounds, one per variable.
+    pub upper: &'a [f64],
+    /// `N` blocks `G_k`, `NG × (NX+NU)` each.
+    pub path_jacobian: &'a [f64],
+    /// Lower bounds of `G_k Δz_k` (`N·NG`).
+    pub path_lower: &'a [f64],
+    /// Upper bounds of `G_k Δz_k` (`N·NG`).
+    pub path_upper: &'a [f64],
+    /// `G_T`, `NGT × NX`.
+    pub terminal_jacobian: &'a [f64],
+    /// Lower bounds of `G_T Δx_N`.
+    pub terminal_lower: &'a [f64],
+    /// Upper bounds of `G_T Δx_N`.
+    pub terminal_upper: &'a [f64],
+}
+
+/// Primal and dual solution of a QP, in the stage layout (see the multiplier convention in
+/// the [module documentation](self)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct QpSolution {
+    /// The step `Δw`.
+    pub step: Vec<f64>,
+    /// Equality multipliers `λ_0, …, λ_N` (`(N+1)·NX`).
+    pub equality: Vec<f64>,
+    /// Signed bound multipliers, one per variable.
+    pub bounds: Vec<f64>,
+    /// Signed path constraint multipliers (`N·NG`).
+    pub path: Vec<f64>,
+    /// Signed terminal constraint multipliers (`NGT`).
+    pub terminal: Vec<f64>,
+    /// Iterations the backend needed.
+    pub iterations: u32,
+}
+
+impl QpSolution {
+    /// Zeroed storage for problems of dimensions `dims`.
+    pub fn new(dims: &OcpDims) -> Self {
+        Self {
+            step: vec![0.0; dims.n_variables()],
+            equality: vec![0.0; dims.n_equalities()],
+            bounds: vec![0.0; dims.n_variables()],
+            path: vec![0.0; dims.horizon * dims.ng],
+            terminal: vec![0.0; dims.ngt],
+            iterations: 0,
+        }
+    }
+}
+
+/// How a QP solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QpStatus {
+    /// Solved to the backend's tolerances (including clarabel's reduced-accuracy
+    /// "almost solved").
+    Solved,
+    /// The constraints admit no point.
+    Infeasible,
+    /// The objective is unbounded below on the feasible set (the Hessian is not convex
+    /// enough, or a direction is unpenalised).
+    Unbounded,
+    /// The deadline passed before the backend finished.
+    MaxTime,
+    /// The backend hit its iteration limit or a numerical problem.
+    Failed,
+}
+
+/// Why a QP backend could not be built or refused new data.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct QpError(pub String);
+
+impl std::fmt::Display for QpError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "QP backend: {}", self.0)
+    }
+}
+
+impl std::error::Error for QpError {}
+
+/// A solver for the stage-structured QP.
+///
+/// The SQP builds a backend once (with the structure and a first set of values), then per
+/// iteration calls [`QpSolver::update`] and [`QpSolver::solve`]; the real-time iteration's
+/// feedback phase changes only the initial-state right-hand side `r_0` with
+/// [`QpSolver::update_initial_residual`]. Implementations should not allocate in
+/// `update`, `update_initial_residual` and `solve`.
+pub trait QpSolver: Sized {
+    /// Backend settings.
+    type Settings: Clone + Default + std::fmt::Debug;
+
+    /// Builds the backend for `structure`; `initial` is a representative set of values
+    /// (backends may use it for scaling).
+    fn new(
+        structure: &QpStructure,
+        initial: &QpData<'_>,
+        settings: &Self::Settings,
+    ) -> Result<Self, QpError>;
+
+    /// Replaces every value of the QP.
+    fn update(&mut self, data: &QpData<'_>) -> Result<(), QpError>;
+
+    /// Replaces only `r_0`, the right-hand side of `Δx_0 = r_0` (length `NX`).
+    fn update_initial_residual(&mut self, r0: &[f64]) -> Result<(), QpError>;
+
+    /// Solves the current QP into `out`, stopping at `deadline` if one is given.
+    fn solve(&mut self, deadline: Option<Instant>, out: &mut QpSolution) -> QpStatus;
+}

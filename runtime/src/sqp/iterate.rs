@@ -1,0 +1,194 @@
+//! The primal-dual iterate and its initialisation (cold start, shifted warm start).
+
+use crate::layout::OcpDims;
+use crate::model::Model;
+use crate::ocp::Ocp;
+use crate::qp::QpSolution;
+
+/// Primal variables and multipliers, in the layouts of [`crate::layout`] and
+/// [`crate::qp`] (signed inequality multipliers).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Iterate {
+    /// The stacked variable `w`.
+    pub w: Vec<f64>,
+    /// `λ_0, …, λ_N` (`(N+1)·NX`).
+    pub equality: Vec<f64>,
+    /// Bound multipliers, one per variable.
+    pub bounds: Vec<f64>,
+    /// Path constraint multipliers (`N·NG`).
+    pub path: Vec<f64>,
+    /// Terminal constraint multipliers (`NGT`).
+    pub terminal: Vec<f64>,
+}
+
+/// Absolute bounds of every variable and constraint, with `±∞` for "none".
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bounds {
+    /// Lower bounds of `w` (`−∞` on `x_0`).
+    pub lower: Vec<f64>,
+    /// Upper bounds of `w`.
+    pub upper: Vec<f64>,
+    /// Lower bounds of the path constraints (`N·NG`).
+    pub path_lower: Vec<f64>,
+    /// Upper bounds of the path constraints.
+    pub path_upper: Vec<f64>,
+    /// Lower bounds of the terminal constraints.
+    pub terminal_lower: Vec<f64>,
+    /// Upper bounds of the terminal constraints.
+    pub terminal_upper: Vec<f64>,
+}
+
+impl Bounds {
+    /// The bounds of `ocp`, flattened.
+    pub fn of<M: Model>(ocp: &Ocp<M>) -> Self {
+        let d = ocp.dims();
+        let n = d.n_variables();
+        let mut lower = vec![f64::NEG_INFINITY; n];
+        let mut upper = vec![f64::INFINITY; n];
+        ocp.variable_bounds(&mut lower, &mut upper);
+        let mut path_lower = Vec::with_capacity(d.horizon * d.ng);
+        let mut path_upper = Vec::with_capacity(d.horizon * d.ng);
+        for k in 0..d.horizon {
+            let (lo, hi) = ocp.path_bounds_of(k);
+            path_lower.extend_from_slice(lo);
+            path_upper.extend_from_slice(hi);
+        }
+        let (tl, tu) = ocp.terminal_bounds_of();
+        Self {
+            lower,
+            upper,
+            path_lower,
+            path_upper,
+            terminal_lower: tl.to_vec(),
+            terminal_upper: tu.to_vec(),
+        }
+    }
+
+    /// Projects `w` onto the variable bounds.
+    pub fn clamp(&self, w: &mut [f64]) {
+        for ((v, &lo), &hi) in w.iter_mut().zip(&self.lower).zip(&self.upper) {
+            *v = v.clamp(lo, hi);
+        }
+    }
+}
+
+impl Iterate {
+    /// Zeroed storage.
+    pub fn new(d: &OcpDims) -> Self {
+        Self {
+            w: vec![0.0; d.n_variables()],
+            equality: vec![0.0; d.n_equalities()],
+            bounds: vec![0.0; d.n_variables()],
+            path: vec![0.0; d.horizon * d.ng],
+            terminal: vec![0.0; d.ngt],
+        }
+    }
+
+    /// Zeroes every multiplier.
+    pub fn clear_multipliers(&mut self) {
+        self.equality.fill(0.0);
+        self.bounds.fill(0.0);
+        self.path.fill(0.0);
+        self.terminal.fill(0.0);
+    }
+
+    /// Cold start: every state `x̂`, every control zero (then projected onto the bounds),
+    /// multipliers zero.
+    pub fn cold(&mut self, d: &OcpDims, x0: &[f64]) {
+        for k in 0..=d.horizon {
+            self.w[d.x(k)].copy_from_slice(x0);
+            if k < d.horizon {
+                self.w[d.u(k)].fill(0.0);
+            }
+        }
+        self.clear_multipliers();
+    }
+
+    /// Moves the primal-dual iterate one stage forward: stage `k` takes stage `k+1`'s
+    /// values; the last control (and its multipliers) are duplicated; the last state is
+    /// `f(x_{N−1}, u_{N−1}, p_{N−1})` if `propagate` and that is finite, else duplicated.
+    /// `scratch` needs `NX` entries.
+    pub fn shift<M: Model>(&mut self, ocp: &Ocp<M>, propagate: bool, scratch: &mut [f64]) {
+        let d = ocp.dims();
+        let (nx, nz, n) = (d.nx, d.nz(), d.horizon);
+        // Stage blocks z_0..z_{N−2} ← z_1..z_{N−1}, then x_{N−1} ← x_N (u_{N−1} stays).
+        shift_blocks(&mut self.w[..n * nz], nz);
+        shift_blocks(&mut self.bounds[..n * nz], nz);
+        let (head, x_n) = self.w.split_at_mut(n * nz);
+        head[(n - 1) * nz..(n - 1) * nz + nx].copy_from_slice(x_n);
+        let (head, nu_n) = self.bounds.split_at_mut(n * nz);
+        head[(n - 1) * nz..(n - 1) * nz + nx].copy_from_slice(nu_n);
+        if propagate {
+            let z = &self.w[d.z(n - 1)];
+            ocp.model().dynamics(
+                &z[..nx],
+                &z[nx..],
+                ocp.stage_params_of(n - 1),
+                ocp.interval(),
+                scratch,
+            );
+            if scratch.iter().all(|v| v.is_finite()) {
+                self.w[d.x(n)].copy_from_slice(scratch);
+            }
+        }
+        // λ_1..λ_N belong to the dynamics of stages 0..N−1; λ_0 (the initial condition)
+        // is recomputed from stationarity at every evaluation.
+        shift_blocks(&mut self.equality[nx..], nx);
+        shift_blocks(&mut self.path, d.ng);
+    }
+
+    /// Zeroes multipliers that belong to absent bound sides (after a shift moved them
+    /// onto stages with different bounds), and the bound multipliers of `x_0`.
+    pub fn sanitize(&mut self, d: &OcpDims, b: &Bounds) {
+        self.bounds[d.x(0)].fill(0.0);
+        drop_absent(&mut self.bounds, &b.lower, &b.upper);
+        drop_absent(&mut self.path, &b.path_lower, &b.path_upper);
+        drop_absent(&mut self.terminal, &b.terminal_lower, &b.terminal_upper);
+    }
+
+    /// `self ← self + α (step, qp duals − self duals)`: the primal step and the convex
+    /// combination of old and QP multipliers.
+    pub fn take_step(&mut self, alpha: f64, qp: &QpSolution) {
+        for (w, s) in self.w.iter_mut().zip(&qp.step) {
+            *w += alpha * s;
+        }
+        blend(&mut self.equality, &qp.equality, alpha);
+        blend(&mut self.bounds, &qp.bounds, alpha);
+        blend(&mut self.path, &qp.path, alpha);
+        blend(&mut self.terminal, &qp.terminal, alpha);
+    }
+}
+
+/// Shifts the `len`-sized blocks of `v` one block towards the front; the last block is
+/// kept (duplicated).
+fn shift_blocks(v: &mut [f64], len: usize) {
+    if len > 0 && v.len() > len {
+        v.copy_within(len.., 0);
+    }
+}
+
+fn blend(old: &mut [f64], new: &[f64], alpha: f64) {
+    for (o, n) in old.iter_mut().zip(new) {
+        *o += alpha * (n - *o);
+    }
+}
+
+fn drop_absent(nu: &mut [f64], lower: &[f64], upper: &[f64]) {
+    for ((v, lo), hi) in nu.iter_mut().zip(lower).zip(upper) {
+        if (*v > 0.0 && hi.is_infinite()) || (*v < 0.0 && lo.is_infinite()) {
+            *v = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blocks_shift_forward_and_the_last_is_duplicated() {
+        let mut v = vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        shift_blocks(&mut v, 2);
+        assert_eq!(v, vec![3.0, 4.0, 5.0, 6.0, 5.0, 6.0]);
+    }
+}

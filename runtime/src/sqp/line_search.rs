@@ -1,0 +1,102 @@
+//! Backtracking line search on the ℓ1 merit function.
+//!
+//! `φ_ρ(w) = J(w) + ρ ‖c(w)‖₁`, where `‖c‖₁` sums the equality defects and the
+//! inequality violations ([`super::kkt::violation`]). Along a QP step `Δw` that satisfies
+//! the linearised constraints, the directional derivative is at most
+//! `D = ∇Jᵀ Δw − ρ ‖c(w)‖₁` (Nocedal & Wright, Thm. 18.2), which is negative for
+//! `ρ > ‖multipliers‖∞` and a positive semidefinite QP Hessian; the penalty is raised to
+//! `penalty_factor · ‖multipliers‖∞` when it is below that (it never decreases within a
+//! solve). A step `α` is accepted when `φ(w + αΔw) ≤ φ(w) + η α D` (Armijo), allowing
+//! for rounding in `φ` itself.
+
+use std::time::Instant;
+
+use crate::model::Model;
+use crate::ocp::Ocp;
+use crate::qp::QpSolution;
+
+use super::evaluation::{Linearization, Values};
+use super::iterate::{Bounds, Iterate};
+use super::kkt::violation;
+use super::settings::SqpSettings;
+
+/// How a line search ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LineSearch {
+    /// Step length accepted.
+    Accepted(f64),
+    /// Every step down to `min_step` was rejected.
+    Failed,
+    /// The deadline passed.
+    TimedOut,
+}
+
+/// Scratch space of the line search.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    /// Trial point `w + αΔw`.
+    pub w: Vec<f64>,
+    /// Model values there.
+    pub values: Values,
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// Backtracks from `α = 1`; `rho` is the merit penalty, updated in place.
+#[allow(clippy::too_many_arguments)]
+pub fn backtrack<M: Model>(
+    ocp: &Ocp<M>,
+    settings: &SqpSettings,
+    it: &Iterate,
+    lin: &Linearization,
+    qp: &QpSolution,
+    bounds: &Bounds,
+    x0: &[f64],
+    rho: &mut f64,
+    trial: &mut Trial,
+    deadline: Option<Instant>,
+) -> LineSearch {
+    let d = ocp.dims();
+    let multipliers = max_abs(&qp.equality)
+        .max(max_abs(&qp.bounds))
+        .max(max_abs(&qp.path))
+        .max(max_abs(&qp.terminal));
+    if *rho < multipliers {
+        *rho = settings.penalty_factor * multipliers;
+    }
+    let (infeasibility, _) = violation(&d, &it.w, Some(x0), &lin.values, bounds);
+    let phi = lin.values.objective() + *rho * infeasibility;
+    let slope = lin
+        .gradient
+        .iter()
+        .zip(&qp.step)
+        .map(|(g, s)| g * s)
+        .sum::<f64>()
+        - *rho * infeasibility;
+    // A non-negative slope means the step is no descent direction to working precision
+    // (near a solution); sufficient decrease is then only asked up to rounding.
+    let slope = slope.min(0.0);
+    let rounding = 1e3 * f64::EPSILON * (1.0 + phi.abs());
+    let mut alpha = 1.0;
+    loop {
+        for ((t, w), s) in trial.w.iter_mut().zip(&it.w).zip(&qp.step) {
+            *t = w + alpha * s;
+        }
+        if trial.values.evaluate(ocp, &trial.w) {
+            let (infeasibility, _) = violation(&d, &trial.w, Some(x0), &trial.values, bounds);
+            let phi_trial = trial.values.objective() + *rho * infeasibility;
+            if phi_trial <= phi + settings.armijo * alpha * slope + rounding {
+                return LineSearch::Accepted(alpha);
+            }
+        }
+        alpha *= settings.backtrack;
+        if alpha < settings.min_step {
+            return LineSearch::Failed;
+        }
+        if deadline.is_some_and(|t| Instant::now() >= t) {
+            return LineSearch::TimedOut;
+        }
+    }
+}

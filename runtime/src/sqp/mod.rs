@@ -1,0 +1,928 @@
+//! Multiple-shooting SQP over a [`Model`], with QPs solved by a [`QpSolver`].
+//!
+//! # Algorithm
+//! Each iteration, at the primal-dual iterate `(w, λ, ν)`:
+//! 1. **Linearise**: one fused `stage_derivatives` call per stage and one
+//!    `terminal_derivatives` call give values, Jacobians, cost gradients and the Hessian of
+//!    the Lagrangian (exact with multipliers `μ_k = −λ_{k+1}`, `ν_k`, or cost-only).
+//! 2. **Check termination** on the KKT residuals ([`KktResiduals`]), `max_iter` and
+//!    `max_time`.
+//! 3. **Convexify** each Hessian block ([`Regularization`]) and load the QP of
+//!    [`crate::qp`] into the backend (values only; the pattern was fixed at [`Sqp::new`]).
+//! 4. **Solve the QP** for the step `Δw` and new multipliers, with the remaining time as
+//!    deadline.
+//! 5. **Globalise**: backtracking on the ℓ1 merit function (or the full step), then
+//!    `w ← w + αΔw`, multipliers `← (1−α)·old + α·QP`.
+//!
+//! `max_time` is checked before every QP, inside the QP (once per interior-point
+//! iteration) and between line-search trials; the overshoot is at most one model sweep
+//! plus one interior-point iteration.
+//!
+//! # Warm start and real-time iteration
+//! Each solve starts from the previous primal-dual solution shifted by one stage
+//! ([`WarmStart`]). In [`SqpMode::RealTimeIteration`] every solve is one SQP iteration
+//! split as in acados' SQP-RTI: [`Sqp::prepare`] shifts, linearises at the shifted
+//! trajectory (whose `x_0` is the previous prediction of the current state) and loads the
+//! QP, before the new state is known; [`Sqp::feedback`] only writes `r_0 = x̂ − x_0`,
+//! solves the QP and applies the full step.
+//!
+//! # Memory
+//! Every buffer is sized in [`Sqp::new`]; solving allocates nothing itself (the clarabel
+//! backend allocates a little inside its solve, see the allocation test).
+
+mod convexify;
+mod evaluation;
+mod iterate;
+mod kkt;
+mod line_search;
+mod settings;
+
+use std::fmt;
+use std::time::Instant;
+
+pub use self::convexify::Components;
+pub use self::settings::{
+    Globalization, HessianApproximation, Regularization, SettingsError, SqpMode, SqpSettings,
+    WarmStart,
+};
+
+use self::convexify::{with_diagonal, BlockConvexifier};
+use self::evaluation::{Linearization, Values};
+use self::iterate::{Bounds, Iterate};
+use self::line_search::{backtrack, LineSearch, Trial};
+use crate::layout::OcpDims;
+use crate::model::{Model, Sparsity};
+use crate::ocp::{Ocp, OcpError};
+use crate::qp::{ClarabelQp, QpData, QpError, QpSolution, QpSolver, QpStatus, QpStructure};
+use crate::solution::{KktResiduals, Multipliers, Solution, SolveError, SolveStatus, Timing};
+
+/// Why an [`Sqp`] could not be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SetupError {
+    /// A setting is out of range.
+    Settings(SettingsError),
+    /// The problem is incomplete (e.g. a continuous model without `dt`).
+    Ocp(OcpError),
+    /// A sparsity pattern of the model lists an entry outside its matrix.
+    Pattern {
+        /// Which pattern.
+        what: &'static str,
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+    },
+    /// The QP backend could not be built.
+    Qp(QpError),
+}
+
+impl fmt::Display for SetupError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SetupError::Settings(e) => e.fmt(f),
+            SetupError::Ocp(e) => e.fmt(f),
+            SetupError::Pattern { what, row, col } => {
+                write!(
+                    f,
+                    "model sparsity {what} lists entry ({row}, {col}) outside the matrix"
+                )
+            }
+            SetupError::Qp(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for SetupError {}
+
+impl From<SettingsError> for SetupError {
+    fn from(e: SettingsError) -> Self {
+        SetupError::Settings(e)
+    }
+}
+
+impl From<OcpError> for SetupError {
+    fn from(e: OcpError) -> Self {
+        SetupError::Ocp(e)
+    }
+}
+
+/// Where the solver is between calls.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    /// No iterate yet (or reset): the next sample starts cold.
+    Fresh,
+    /// A solve or feedback finished: the next sample starts from its (shifted) result.
+    Finished,
+    /// The iterate is initialised for the coming sample but not linearised.
+    Ready,
+    /// Linearised and loaded into the QP backend, waiting for `feedback`.
+    Prepared,
+}
+
+/// What the last preparation produced.
+#[derive(Clone, Copy, Debug)]
+struct Preparation {
+    status: Result<(), SolveStatus>,
+    timing: Timing,
+    residuals: KktResiduals,
+}
+
+/// The scalar results of the last solve.
+#[derive(Clone, Copy, Debug)]
+struct Report {
+    status: SolveStatus,
+    objective: f64,
+    iterations: usize,
+    qp_iterations: u32,
+    residuals: KktResiduals,
+    timing: Timing,
+}
+
+/// Right-hand sides and step bounds of the QP, relative to the iterate.
+#[derive(Clone, Debug)]
+struct QpBuffers {
+    residual: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    path_lower: Vec<f64>,
+    path_upper: Vec<f64>,
+    terminal_lower: Vec<f64>,
+    terminal_upper: Vec<f64>,
+}
+
+impl QpBuffers {
+    fn new(d: &OcpDims) -> Self {
+        Self {
+            residual: vec![0.0; d.n_equalities()],
+            lower: vec![0.0; d.n_variables()],
+            upper: vec![0.0; d.n_variables()],
+            path_lower: vec![0.0; d.horizon * d.ng],
+            path_upper: vec![0.0; d.horizon * d.ng],
+            terminal_lower: vec![0.0; d.ngt],
+            terminal_upper: vec![0.0; d.ngt],
+        }
+    }
+
+    /// `r_0 = x̂ − x_0` (zero without `x̂`), `r_{k+1} = f_k − x_{k+1}`, and every bound
+    /// minus the current value.
+    fn fill(
+        &mut self,
+        d: &OcpDims,
+        w: &[f64],
+        x0: Option<&[f64]>,
+        lin: &Linearization,
+        b: &Bounds,
+    ) {
+        let nx = d.nx;
+        match x0 {
+            Some(x0) => {
+                for ((r, xh), x) in self.residual[..nx].iter_mut().zip(x0).zip(&w[d.x(0)]) {
+                    *r = xh - x;
+                }
+            }
+            None => self.residual[..nx].fill(0.0),
+        }
+        for k in 0..d.horizon {
+            let f = &lin.values.dynamics[OcpDims::block(k, nx)];
+            let r = &mut self.residual[OcpDims::block(k + 1, nx)];
+            for ((r, f), x) in r.iter_mut().zip(f).zip(&w[d.x(k + 1)]) {
+                *r = f - x;
+            }
+        }
+        relative(&mut self.lower, &b.lower, w);
+        relative(&mut self.upper, &b.upper, w);
+        relative(&mut self.path_lower, &b.path_lower, &lin.values.constraints);
+        relative(&mut self.path_upper, &b.path_upper, &lin.values.constraints);
+        let gt = &lin.values.terminal_constraints;
+        relative(&mut self.terminal_lower, &b.terminal_lower, gt);
+        relative(&mut self.terminal_upper, &b.terminal_upper, gt);
+    }
+
+    fn data<'a>(&'a self, lin: &'a Linearization) -> QpData<'a> {
+        QpData {
+            hessian: &lin.hessian,
+            gradient: &lin.gradient,
+            dynamics_jacobian: &lin.dynamics_jacobian,
+            residual: &self.residual,
+            lower: &self.lower,
+            upper: &self.upper,
+            path_jacobian: &lin.constraints_jacobian,
+            path_lower: &self.path_lower,
+            path_upper: &self.path_upper,
+            terminal_jacobian: &lin.terminal_jacobian,
+            terminal_lower: &self.terminal_lower,
+            terminal_upper: &self.terminal_upper,
+        }
+    }
+}
+
+/// `out = bound − value` (infinite bounds stay infinite).
+fn relative(out: &mut [f64], bound: &[f64], value: &[f64]) {
+    for ((o, b), v) in out.iter_mut().zip(bound).zip(value) {
+        *o = if b.is_finite() { b - v } else { *b };
+    }
+}
+
+fn past(deadline: Option<Instant>) -> bool {
+    deadline.is_some_and(|t| Instant::now() >= t)
+}
+
+const NAN_RESIDUALS: KktResiduals = KktResiduals {
+    stationarity: f64::NAN,
+    primal_feasibility: f64::NAN,
+    complementarity: f64::NAN,
+};
+
+/// The multiple-shooting SQP solver; see the [module documentation](self).
+///
+/// ```
+/// use nmpc_runtime::{Model, Ocp, Sqp, SqpSettings, TimeDomain};
+///
+/// /// x⁺ = x + u, ℓ = x² + u².
+/// struct Integrator;
+/// impl Model for Integrator {
+///     const NAME: &'static str = "integrator";
+///     const NX: usize = 1;
+///     const NU: usize = 1;
+///     const NP: usize = 0;
+///     const NG: usize = 0;
+///     const NGT: usize = 0;
+///     const TIME_DOMAIN: TimeDomain = TimeDomain::Discrete;
+///     fn dynamics(&self, x: &[f64], u: &[f64], _: &[f64], _: f64, out: &mut [f64]) {
+///         out[0] = x[0] + u[0];
+///     }
+///     fn dynamics_jacobian(&self, _: &[f64], _: &[f64], _: &[f64], _: f64, out: &mut [f64]) {
+///         out.copy_from_slice(&[1.0, 1.0]);
+///     }
+///     fn stage_cost(&self, x: &[f64], u: &[f64], _: &[f64], _: f64) -> f64 {
+///         x[0] * x[0] + u[0] * u[0]
+///     }
+///     fn stage_cost_gradient(&self, x: &[f64], u: &[f64], _: &[f64], _: f64, out: &mut [f64]) {
+///         out.copy_from_slice(&[2.0 * x[0], 2.0 * u[0]]);
+///     }
+///     fn lagrangian_hessian(&self, _: &[f64], _: &[f64], _: &[f64], _: f64, sigma: f64,
+///                           _: &[f64], _: &[f64], out: &mut [f64]) {
+///         out.copy_from_slice(&[2.0 * sigma, 0.0, 0.0, 2.0 * sigma]);
+///     }
+/// }
+///
+/// let ocp = Ocp::new(Integrator, 10)?.control_bounds(&[-0.5], &[0.5])?;
+/// let mut sqp = Sqp::new(ocp, SqpSettings::default())?;
+/// let sol = sqp.solve(&[3.0])?;
+/// assert!(sol.status.is_solved());
+/// assert!((sol.u(0)[0] + 0.5).abs() < 1e-8); // the bound is active
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct Sqp<M: Model, Q: QpSolver = ClarabelQp> {
+    ocp: Ocp<M>,
+    settings: SqpSettings,
+    dims: OcpDims,
+    bounds: Bounds,
+    qp: Q,
+    qp_solution: QpSolution,
+    qp_buffers: QpBuffers,
+    stage_convexifier: BlockConvexifier,
+    terminal_convexifier: BlockConvexifier,
+    it: Iterate,
+    lin: Linearization,
+    trial: Trial,
+    gradient_scratch: Vec<f64>,
+    state_scratch: Vec<f64>,
+    x0: Vec<f64>,
+    guess: Option<Vec<f64>>,
+    phase: Phase,
+    preparation: Preparation,
+    report: Report,
+}
+
+impl<M: Model, Q: QpSolver> fmt::Debug for Sqp<M, Q> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Sqp")
+            .field("model", &M::NAME)
+            .field("dims", &self.dims)
+            .field("settings", &self.settings)
+            .field("phase", &self.phase)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<M: Model> Sqp<M, ClarabelQp> {
+    /// A solver for `ocp` with the clarabel QP backend at its default settings.
+    pub fn new(ocp: Ocp<M>, settings: SqpSettings) -> Result<Self, SetupError> {
+        Self::with_qp_settings(ocp, settings, Default::default())
+    }
+}
+
+/// Collects a pattern and checks that it fits an `rows × cols` matrix.
+fn pattern(
+    what: &'static str,
+    p: &Sparsity,
+    rows: usize,
+    cols: usize,
+    symmetric: bool,
+) -> Result<Vec<(usize, usize)>, SetupError> {
+    let entries: Vec<(usize, usize)> = p.entries(rows, cols, symmetric).collect();
+    if let Some(&(row, col)) = entries.iter().find(|&&(r, c)| r >= rows || c >= cols) {
+        return Err(SetupError::Pattern { what, row, col });
+    }
+    Ok(entries)
+}
+
+impl<M: Model, Q: QpSolver> Sqp<M, Q> {
+    /// A solver for `ocp` with QP backend `Q` and its settings. Sizes every buffer,
+    /// builds the QP sparsity pattern, and builds the backend with the QP at the initial
+    /// guess (states and controls zero, projected onto the bounds).
+    pub fn with_qp_settings(
+        ocp: Ocp<M>,
+        settings: SqpSettings,
+        qp_settings: Q::Settings,
+    ) -> Result<Self, SetupError> {
+        settings.validate()?;
+        ocp.validate()?;
+        let d = ocp.dims();
+        let (nx, nz) = (d.nx, d.nz());
+
+        // The Hessian patterns are used through the convexifiers below; check them first.
+        pattern(
+            "LAGRANGIAN_HESSIAN_SPARSITY",
+            &M::LAGRANGIAN_HESSIAN_SPARSITY,
+            nz,
+            nz,
+            true,
+        )?;
+        pattern(
+            "TERMINAL_LAGRANGIAN_HESSIAN_SPARSITY",
+            &M::TERMINAL_LAGRANGIAN_HESSIAN_SPARSITY,
+            nx,
+            nx,
+            true,
+        )?;
+        let dynamics_jacobian = pattern(
+            "DYNAMICS_JACOBIAN_SPARSITY",
+            &M::DYNAMICS_JACOBIAN_SPARSITY,
+            nx,
+            nz,
+            false,
+        )?;
+        let path_jacobian = pattern(
+            "PATH_CONSTRAINTS_JACOBIAN_SPARSITY",
+            &M::PATH_CONSTRAINTS_JACOBIAN_SPARSITY,
+            d.ng,
+            nz,
+            false,
+        )?;
+        let terminal_jacobian = pattern(
+            "TERMINAL_CONSTRAINTS_JACOBIAN_SPARSITY",
+            &M::TERMINAL_CONSTRAINTS_JACOBIAN_SPARSITY,
+            d.ngt,
+            nx,
+            false,
+        )?;
+
+        let stage_convexifier = BlockConvexifier::new(&M::LAGRANGIAN_HESSIAN_SPARSITY, nz);
+        let terminal_convexifier =
+            BlockConvexifier::new(&M::TERMINAL_LAGRANGIAN_HESSIAN_SPARSITY, nx);
+        // A regularised component becomes dense, so the QP reserves the component closure
+        // of the model's Hessian pattern; without regularisation the pattern plus the
+        // diagonal suffices.
+        let (stage_hessian, terminal_hessian) = if settings.regularization == Regularization::None {
+            (
+                with_diagonal(&M::LAGRANGIAN_HESSIAN_SPARSITY, nz),
+                with_diagonal(&M::TERMINAL_LAGRANGIAN_HESSIAN_SPARSITY, nx),
+            )
+        } else {
+            (
+                stage_convexifier.components().closure(),
+                terminal_convexifier.components().closure(),
+            )
+        };
+
+        let bounds = Bounds::of(&ocp);
+        let finite = |v: &[f64]| v.iter().map(|b| b.is_finite()).collect::<Vec<bool>>();
+        let structure = QpStructure {
+            dims: d,
+            stage_hessian,
+            terminal_hessian,
+            dynamics_jacobian,
+            path_jacobian,
+            terminal_jacobian,
+            lower_finite: finite(&bounds.lower),
+            upper_finite: finite(&bounds.upper),
+            path_lower_finite: finite(&bounds.path_lower),
+            path_upper_finite: finite(&bounds.path_upper),
+            terminal_lower_finite: finite(&bounds.terminal_lower),
+            terminal_upper_finite: finite(&bounds.terminal_upper),
+        };
+
+        // A representative QP for backends that scale their data: the linearisation at
+        // the zero guess (non-finite values are zeroed by the backend).
+        let mut it = Iterate::new(&d);
+        bounds.clamp(&mut it.w);
+        let mut lin = Linearization::new(&d);
+        let mut stage_convexifier = stage_convexifier;
+        let mut terminal_convexifier = terminal_convexifier;
+        if lin.evaluate(&ocp, &it, settings.hessian) {
+            convexify(
+                &d,
+                &mut lin,
+                &mut stage_convexifier,
+                &mut terminal_convexifier,
+                &settings,
+            );
+        }
+        let mut qp_buffers = QpBuffers::new(&d);
+        qp_buffers.fill(&d, &it.w, None, &lin, &bounds);
+        let qp =
+            Q::new(&structure, &qp_buffers.data(&lin), &qp_settings).map_err(SetupError::Qp)?;
+
+        let empty = Report {
+            status: SolveStatus::MaxIterations,
+            objective: f64::NAN,
+            iterations: 0,
+            qp_iterations: 0,
+            residuals: NAN_RESIDUALS,
+            timing: Timing::default(),
+        };
+        Ok(Self {
+            settings,
+            dims: d,
+            qp,
+            qp_solution: QpSolution::new(&d),
+            qp_buffers,
+            stage_convexifier,
+            terminal_convexifier,
+            it,
+            lin,
+            trial: Trial {
+                w: vec![0.0; d.n_variables()],
+                values: Values::new(&d),
+            },
+            gradient_scratch: vec![0.0; d.n_variables()],
+            state_scratch: vec![0.0; nx],
+            x0: vec![0.0; nx],
+            guess: None,
+            phase: Phase::Fresh,
+            preparation: Preparation {
+                status: Err(SolveStatus::QpFailure),
+                timing: Timing::default(),
+                residuals: NAN_RESIDUALS,
+            },
+            report: empty,
+            bounds,
+            ocp,
+        })
+    }
+
+    /// The problem.
+    pub fn ocp(&self) -> &Ocp<M> {
+        &self.ocp
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &SqpSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings. Switching `regularization` between `None` and a
+    /// regularising rule would change the QP pattern and is refused, as are invalid
+    /// settings.
+    pub fn set_settings(&mut self, settings: SqpSettings) -> Result<(), SettingsError> {
+        settings.validate()?;
+        let none = |s: &SqpSettings| s.regularization == Regularization::None;
+        if none(&settings) != none(&self.settings) {
+            return Err(SettingsError {
+                field: "regularization",
+                requirement: "cannot switch between None and a regularising rule after set-up",
+            });
+        }
+        self.settings = settings;
+        if self.phase == Phase::Prepared {
+            self.phase = Phase::Ready;
+        }
+        Ok(())
+    }
+
+    /// The QP backend (for inspection).
+    pub fn qp(&self) -> &Q {
+        &self.qp
+    }
+
+    /// Sets the parameters `p_k` of stage `k = 0..=N` for the next solve (a pending
+    /// real-time preparation is redone at the next feedback).
+    pub fn set_stage_params(&mut self, k: usize, p: &[f64]) -> Result<(), OcpError> {
+        self.ocp.set_stage_params(k, p)?;
+        if self.phase == Phase::Prepared {
+            self.phase = Phase::Ready;
+        }
+        Ok(())
+    }
+
+    /// Sets the same parameters on every stage.
+    pub fn set_params(&mut self, p: &[f64]) -> Result<(), OcpError> {
+        self.ocp.set_params(p)?;
+        if self.phase == Phase::Prepared {
+            self.phase = Phase::Ready;
+        }
+        Ok(())
+    }
+
+    /// Sets the initial guess of the next solve (which then starts cold from it) and of
+    /// every [`WarmStart::Cold`] solve: `x` holds `x_0..x_N` (`(N+1)·NX`, `x_0` is
+    /// replaced by the measured state), `u` holds `u_0..u_{N−1}`.
+    pub fn set_initial_guess(&mut self, x: &[f64], u: &[f64]) -> Result<(), SolveError> {
+        let d = self.dims;
+        for (what, v, expected) in [
+            ("state guess", x, (d.horizon + 1) * d.nx),
+            ("control guess", u, d.horizon * d.nu),
+        ] {
+            if v.len() != expected {
+                return Err(SolveError::GuessLength {
+                    what,
+                    expected,
+                    got: v.len(),
+                });
+            }
+            if let Some(index) = v.iter().position(|v| !v.is_finite()) {
+                return Err(SolveError::GuessNotFinite { what, index });
+            }
+        }
+        let mut w = vec![0.0; d.n_variables()];
+        for k in 0..=d.horizon {
+            w[d.x(k)].copy_from_slice(&x[OcpDims::block(k, d.nx)]);
+            if k < d.horizon {
+                w[d.u(k)].copy_from_slice(&u[OcpDims::block(k, d.nu)]);
+            }
+        }
+        self.guess = Some(w);
+        self.phase = Phase::Fresh;
+        Ok(())
+    }
+
+    /// Forgets the previous solution: the next solve starts cold.
+    pub fn reset(&mut self) {
+        self.phase = Phase::Fresh;
+    }
+
+    /// The result of the last solve or feedback, if any.
+    pub fn last_solution(&self) -> Option<Solution<'_>> {
+        (self.phase != Phase::Fresh).then(|| self.solution())
+    }
+
+    fn solution(&self) -> Solution<'_> {
+        let r = &self.report;
+        Solution {
+            status: r.status,
+            objective: r.objective,
+            iterations: r.iterations,
+            qp_iterations: r.qp_iterations,
+            residuals: r.residuals,
+            timing: r.timing,
+            dims: self.dims,
+            w: &self.it.w,
+            multipliers: Multipliers {
+                dims: self.dims,
+                equality: &self.it.equality,
+                bounds: &self.it.bounds,
+                path: &self.it.path,
+                terminal: &self.it.terminal,
+            },
+        }
+    }
+
+    fn check_x0(&self, x0: &[f64]) -> Result<(), SolveError> {
+        if x0.len() != self.dims.nx {
+            return Err(SolveError::InitialStateLength {
+                expected: self.dims.nx,
+                got: x0.len(),
+            });
+        }
+        if let Some(index) = x0.iter().position(|v| !v.is_finite()) {
+            return Err(SolveError::InitialStateNotFinite {
+                index,
+                value: x0[index],
+            });
+        }
+        Ok(())
+    }
+
+    /// Initialises the iterate for a new sample, unless that was done already.
+    fn ensure_ready(&mut self) {
+        if !matches!(self.phase, Phase::Fresh | Phase::Finished) {
+            return;
+        }
+        let d = self.dims;
+        match (self.phase, self.settings.warm_start) {
+            (Phase::Finished, WarmStart::ShiftPropagate) => {
+                self.it.shift(&self.ocp, true, &mut self.state_scratch)
+            }
+            (Phase::Finished, WarmStart::ShiftDuplicate) => {
+                self.it.shift(&self.ocp, false, &mut self.state_scratch)
+            }
+            (Phase::Finished, WarmStart::Previous) => {}
+            _ => match &self.guess {
+                Some(g) => {
+                    self.it.w.copy_from_slice(g);
+                    self.it.clear_multipliers();
+                }
+                None => self.it.cold(&d, &self.x0),
+            },
+        }
+        self.it.sanitize(&d, &self.bounds);
+        self.bounds.clamp(&mut self.it.w);
+        self.phase = Phase::Ready;
+    }
+
+    fn converged(&self, r: &KktResiduals) -> bool {
+        r.stationarity <= self.settings.tol_stationarity
+            && r.primal_feasibility <= self.settings.tol_primal
+            && r.complementarity <= self.settings.tol_complementarity
+    }
+
+    /// Convexifies the Hessian, fills the QP data at the iterate and loads it.
+    /// With `with_x0`, `r_0 = x̂ − x_0`; without (preparation), `r_0 = 0`.
+    fn load_qp(&mut self, with_x0: bool) -> Result<(), QpError> {
+        convexify(
+            &self.dims,
+            &mut self.lin,
+            &mut self.stage_convexifier,
+            &mut self.terminal_convexifier,
+            &self.settings,
+        );
+        let x0 = with_x0.then_some(&self.x0[..]);
+        self.qp_buffers
+            .fill(&self.dims, &self.it.w, x0, &self.lin, &self.bounds);
+        self.qp.update(&self.qp_buffers.data(&self.lin))
+    }
+
+    /// Solves the OCP from the initial state `x0` (in [`SqpMode::RealTimeIteration`]: one
+    /// real-time iteration, see [`Sqp::feedback`]).
+    ///
+    /// `Err` only for invalid input; every numerical outcome is a [`SolveStatus`].
+    pub fn solve(&mut self, x0: &[f64]) -> Result<Solution<'_>, SolveError> {
+        if self.settings.mode == SqpMode::RealTimeIteration {
+            return self.feedback(x0);
+        }
+        self.check_x0(x0)?;
+        let start = Instant::now();
+        let deadline = self.settings.max_time.map(|t| start + t);
+        let d = self.dims;
+        self.x0.copy_from_slice(x0);
+        self.ensure_ready();
+        self.it.w[d.x(0)].copy_from_slice(x0);
+
+        let mut timing = Timing::default();
+        let mut rho = 0.0;
+        let mut iterations = 0;
+        let mut qp_iterations = 0;
+        let mut objective: f64;
+        let mut residuals: KktResiduals;
+        let status = loop {
+            let t = Instant::now();
+            let finite = self
+                .lin
+                .evaluate(&self.ocp, &self.it, self.settings.hessian);
+            timing.model += t.elapsed();
+            if !finite {
+                objective = f64::NAN;
+                residuals = NAN_RESIDUALS;
+                break SolveStatus::NonFiniteModel;
+            }
+            objective = self.lin.values.objective();
+            residuals = kkt::residuals(
+                &d,
+                &mut self.it,
+                Some(&self.x0),
+                &self.lin,
+                &self.bounds,
+                &mut self.gradient_scratch,
+            );
+            if self.converged(&residuals) {
+                break SolveStatus::Solved;
+            }
+            if iterations >= self.settings.max_iter {
+                break SolveStatus::MaxIterations;
+            }
+            if past(deadline) {
+                break SolveStatus::MaxTime;
+            }
+
+            let t = Instant::now();
+            let loaded = self.load_qp(true);
+            timing.qp_assembly += t.elapsed();
+            if loaded.is_err() {
+                break SolveStatus::QpFailure;
+            }
+
+            let t = Instant::now();
+            let qp_status = self.qp.solve(deadline, &mut self.qp_solution);
+            timing.qp_solve += t.elapsed();
+            qp_iterations += self.qp_solution.iterations;
+            match qp_status {
+                QpStatus::Solved => {}
+                QpStatus::Infeasible => break SolveStatus::Infeasible,
+                QpStatus::MaxTime => break SolveStatus::MaxTime,
+                QpStatus::Unbounded | QpStatus::Failed => break SolveStatus::QpFailure,
+            }
+            if !self.qp_solution.step.iter().all(|v| v.is_finite()) {
+                break SolveStatus::QpFailure;
+            }
+
+            let t = Instant::now();
+            let search = match self.settings.globalization {
+                Globalization::FullStep => LineSearch::Accepted(1.0),
+                Globalization::MeritLineSearch => backtrack(
+                    &self.ocp,
+                    &self.settings,
+                    &self.it,
+                    &self.lin,
+                    &self.qp_solution,
+                    &self.bounds,
+                    &self.x0,
+                    &mut rho,
+                    &mut self.trial,
+                    deadline,
+                ),
+            };
+            let alpha = match search {
+                LineSearch::Accepted(alpha) => alpha,
+                LineSearch::Failed | LineSearch::TimedOut => {
+                    timing.globalization += t.elapsed();
+                    break if search == LineSearch::Failed {
+                        SolveStatus::LineSearchFailure
+                    } else {
+                        SolveStatus::MaxTime
+                    };
+                }
+            };
+            self.it.take_step(alpha, &self.qp_solution);
+            // The QP keeps the bounds and x_0 = x̂ only to its tolerance; restore them.
+            self.bounds.clamp(&mut self.it.w);
+            self.it.w[d.x(0)].copy_from_slice(&self.x0);
+            timing.globalization += t.elapsed();
+            iterations += 1;
+        };
+        timing.total = start.elapsed();
+        self.report = Report {
+            status,
+            objective,
+            iterations,
+            qp_iterations,
+            residuals,
+            timing,
+        };
+        self.phase = Phase::Finished;
+        Ok(self.solution())
+    }
+
+    /// Real-time iteration, preparation phase: initialises the iterate for the coming
+    /// sample (shifting the previous one), linearises there and loads the QP, all before
+    /// the new state is known. Idempotent until the next feedback.
+    ///
+    /// Returns `Err(status)` if the linearisation failed (`NonFiniteModel`) or the backend
+    /// refused the data (`QpFailure`); the following [`Sqp::feedback`] then reports the
+    /// same status without solving.
+    pub fn prepare(&mut self) -> Result<(), SolveStatus> {
+        if self.phase == Phase::Prepared {
+            return self.preparation.status;
+        }
+        let start = Instant::now();
+        let d = self.dims;
+        self.ensure_ready();
+        let mut timing = Timing::default();
+        let t = Instant::now();
+        let finite = self
+            .lin
+            .evaluate(&self.ocp, &self.it, self.settings.hessian);
+        timing.model = t.elapsed();
+        let mut residuals = NAN_RESIDUALS;
+        let status = if finite {
+            residuals = kkt::residuals(
+                &d,
+                &mut self.it,
+                None,
+                &self.lin,
+                &self.bounds,
+                &mut self.gradient_scratch,
+            );
+            let t = Instant::now();
+            let loaded = self.load_qp(false);
+            timing.qp_assembly = t.elapsed();
+            loaded.map_err(|_| SolveStatus::QpFailure)
+        } else {
+            Err(SolveStatus::NonFiniteModel)
+        };
+        timing.preparation = start.elapsed();
+        self.preparation = Preparation {
+            status,
+            timing,
+            residuals,
+        };
+        self.phase = Phase::Prepared;
+        status
+    }
+
+    /// Real-time iteration, feedback phase: inserts the measured state `x0` into the
+    /// prepared QP (`r_0 = x̂ − x_0`), solves it and applies the full step. Prepares first
+    /// if [`Sqp::prepare`] was not called since the last feedback.
+    ///
+    /// The returned objective is evaluated at the new iterate; the residuals are those of
+    /// the linearisation point (see [`Solution::residuals`]).
+    pub fn feedback(&mut self, x0: &[f64]) -> Result<Solution<'_>, SolveError> {
+        self.check_x0(x0)?;
+        let start = Instant::now();
+        let d = self.dims;
+        self.x0.copy_from_slice(x0);
+        if self.phase != Phase::Prepared {
+            // Best effort: a failed preparation is reported through its status below.
+            let _ = self.prepare();
+        }
+        let prep = self.preparation;
+        let mut timing = prep.timing;
+        let mut objective = f64::NAN;
+        let mut iterations = 0;
+        let mut qp_iterations = 0;
+        let status = match prep.status {
+            Err(status) => status,
+            Ok(()) => 'feedback: {
+                for ((r, xh), x) in self.qp_buffers.residual[..d.nx]
+                    .iter_mut()
+                    .zip(x0)
+                    .zip(&self.it.w[d.x(0)])
+                {
+                    *r = xh - x;
+                }
+                if self
+                    .qp
+                    .update_initial_residual(&self.qp_buffers.residual[..d.nx])
+                    .is_err()
+                {
+                    break 'feedback SolveStatus::QpFailure;
+                }
+                let deadline = self.settings.max_time.map(|t| start + t);
+                let t = Instant::now();
+                let qp_status = self.qp.solve(deadline, &mut self.qp_solution);
+                timing.qp_solve = t.elapsed();
+                qp_iterations = self.qp_solution.iterations;
+                match qp_status {
+                    QpStatus::Solved => {}
+                    QpStatus::Infeasible => break 'feedback SolveStatus::Infeasible,
+                    QpStatus::MaxTime => break 'feedback SolveStatus::MaxTime,
+                    QpStatus::Unbounded | QpStatus::Failed => {
+                        break 'feedback SolveStatus::QpFailure
+                    }
+                }
+                if !self.qp_solution.step.iter().all(|v| v.is_finite()) {
+                    break 'feedback SolveStatus::QpFailure;
+                }
+                let t = Instant::now();
+                self.it.take_step(1.0, &self.qp_solution);
+                self.bounds.clamp(&mut self.it.w);
+                self.it.w[d.x(0)].copy_from_slice(x0);
+                timing.globalization = t.elapsed();
+                iterations = 1;
+                let t = Instant::now();
+                let finite = self.trial.values.evaluate(&self.ocp, &self.it.w);
+                timing.model += t.elapsed();
+                if !finite {
+                    break 'feedback SolveStatus::NonFiniteModel;
+                }
+                objective = self.trial.values.objective();
+                SolveStatus::RealTimeIteration
+            }
+        };
+        timing.total = start.elapsed();
+        self.report = Report {
+            status,
+            objective,
+            iterations,
+            qp_iterations,
+            residuals: prep.residuals,
+            timing,
+        };
+        self.phase = Phase::Finished;
+        Ok(self.solution())
+    }
+}
+
+/// Convexifies every Hessian block of `lin` in place.
+fn convexify(
+    d: &OcpDims,
+    lin: &mut Linearization,
+    stage: &mut BlockConvexifier,
+    terminal: &mut BlockConvexifier,
+    s: &SqpSettings,
+) {
+    let nz2 = d.nz() * d.nz();
+    for k in 0..d.horizon {
+        stage.apply(
+            &mut lin.hessian[OcpDims::block(k, nz2)],
+            s.regularization,
+            s.min_eigenvalue,
+        );
+    }
+    terminal.apply(
+        &mut lin.hessian[d.horizon * nz2..],
+        s.regularization,
+        s.min_eigenvalue,
+    );
+}

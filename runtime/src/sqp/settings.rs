@@ -1,0 +1,201 @@
+//! Settings of the SQP solver.
+
+use std::fmt;
+use std::time::Duration;
+
+/// Which Hessian the QP subproblems use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HessianApproximation {
+    /// The exact Hessian of the Lagrangian, `∇²(ℓ + μᵀf + νᵀg)` per stage, from the model's
+    /// `stage_derivatives` (with `μ = −λ_{k+1}`, see [`crate::Multipliers`]).
+    Exact,
+    /// The Hessian of the cost only, `∇²ℓ` (multipliers set to zero): the Gauss–Newton
+    /// approximation for least-squares costs; cheaper and convex for convex costs, but
+    /// only linearly convergent.
+    CostOnly,
+}
+
+/// How indefinite Hessian blocks are made positive semidefinite.
+///
+/// Every stage block `H_k` (and the terminal block) is split into the connected components
+/// of its sparsity graph; a component whose smallest eigenvalue is negative is rebuilt from
+/// its eigen-decomposition `V Λ Vᵀ` with modified eigenvalues. Positive semidefinite
+/// components are left exactly as they are (so a convex QP is never changed).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Regularization {
+    /// `λ_i ← max(|λ_i|, min_eigenvalue)`: flips negative curvature (the "mirror"
+    /// modification; keeps the magnitude of curvature information).
+    Mirror,
+    /// `λ_i ← max(λ_i, min_eigenvalue)`: removes negative curvature.
+    Clip,
+    /// No modification; the QP backend may fail on a non-convex QP.
+    None,
+}
+
+/// How a step is accepted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Globalization {
+    /// Backtracking (Armijo) line search on the ℓ1 merit function
+    /// `φ(w) = J(w) + ρ ‖c(w)‖₁` (equality defects and inequality violations), with the
+    /// penalty `ρ` raised to `penalty_factor · ‖multipliers‖∞` when needed.
+    MeritLineSearch,
+    /// Always take the full step (as the real-time iteration does).
+    FullStep,
+}
+
+/// How each solve initialises its iterate from the previous one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WarmStart {
+    /// Shift the previous primal-dual solution one stage forward; the new last control
+    /// duplicates the old last control and the new last state is propagated through the
+    /// model (`x_N = f(x_{N−1}, u_{N−1})`). The right choice in closed loop.
+    ShiftPropagate,
+    /// Shift one stage; the last state and control are duplicated.
+    ShiftDuplicate,
+    /// Start from the previous solution as it is (re-solving the same horizon).
+    Previous,
+    /// Always start from the initial guess (see `Sqp::set_initial_guess`; without one:
+    /// every state equal to `x̂`, controls zero, projected onto the bounds).
+    Cold,
+}
+
+/// Full SQP to convergence, or one real-time iteration per solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SqpMode {
+    /// Iterate until the KKT tolerances, `max_iter` or `max_time`.
+    Full,
+    /// One QP per call (acados' SQP-RTI): `solve` = `prepare` (shift, linearise and load
+    /// the QP, if not done yet) + `feedback` (insert `x̂`, solve the QP, take the full step).
+    RealTimeIteration,
+}
+
+/// Settings of [`crate::Sqp`]; see [`SqpSettings::validate`] for the admissible values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SqpSettings {
+    /// Maximum number of SQP iterations (QP solves) per solve; 0 only evaluates.
+    pub max_iter: usize,
+    /// Wall-clock limit of one solve (or feedback), `None` for no limit.
+    pub max_time: Option<Duration>,
+    /// Termination tolerance on the stationarity residual `‖∇_w L‖∞`.
+    pub tol_stationarity: f64,
+    /// Termination tolerance on the largest constraint violation.
+    pub tol_primal: f64,
+    /// Termination tolerance on the largest `|multiplier · slack|`.
+    pub tol_complementarity: f64,
+    /// Hessian of the QP subproblems.
+    pub hessian: HessianApproximation,
+    /// Convexification of indefinite Hessian blocks.
+    pub regularization: Regularization,
+    /// Smallest eigenvalue a regularised Hessian component receives.
+    pub min_eigenvalue: f64,
+    /// Step acceptance rule.
+    pub globalization: Globalization,
+    /// Armijo sufficient-decrease constant `η ∈ (0, ½)`.
+    pub armijo: f64,
+    /// Backtracking factor `β ∈ (0, 1)`: the step shrinks to `β·α` on rejection.
+    pub backtrack: f64,
+    /// Smallest step length tried before the line search fails.
+    pub min_step: f64,
+    /// Factor `≥ 1` between the merit penalty `ρ` and the largest multiplier magnitude.
+    pub penalty_factor: f64,
+    /// Initialisation of each solve from the previous one.
+    pub warm_start: WarmStart,
+    /// Full SQP or real-time iteration.
+    pub mode: SqpMode,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            max_iter: 50,
+            max_time: None,
+            tol_stationarity: 1e-6,
+            tol_primal: 1e-8,
+            tol_complementarity: 1e-6,
+            hessian: HessianApproximation::Exact,
+            regularization: Regularization::Mirror,
+            min_eigenvalue: 1e-8,
+            globalization: Globalization::MeritLineSearch,
+            armijo: 1e-4,
+            backtrack: 0.5,
+            min_step: 1e-6,
+            penalty_factor: 1.5,
+            warm_start: WarmStart::ShiftPropagate,
+            mode: SqpMode::Full,
+        }
+    }
+}
+
+/// A setting outside its admissible range.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SettingsError {
+    /// The field.
+    pub field: &'static str,
+    /// What it must satisfy.
+    pub requirement: &'static str,
+}
+
+impl fmt::Display for SettingsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid setting `{}`: {}", self.field, self.requirement)
+    }
+}
+
+impl std::error::Error for SettingsError {}
+
+impl SqpSettings {
+    /// Checks every field: tolerances finite and positive, `armijo ∈ (0, ½)`,
+    /// `backtrack ∈ (0, 1)`, `min_step ∈ (0, 1]`, `penalty_factor ≥ 1` and finite,
+    /// `min_eigenvalue ≥ 0` and finite, `max_time` non-zero.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let fail = |field, requirement| Err(SettingsError { field, requirement });
+        for (field, v) in [
+            ("tol_stationarity", self.tol_stationarity),
+            ("tol_primal", self.tol_primal),
+            ("tol_complementarity", self.tol_complementarity),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return fail(field, "must be finite and positive");
+            }
+        }
+        if !(self.armijo > 0.0 && self.armijo < 0.5) {
+            return fail("armijo", "must lie in (0, 0.5)");
+        }
+        if !(self.backtrack > 0.0 && self.backtrack < 1.0) {
+            return fail("backtrack", "must lie in (0, 1)");
+        }
+        if !(self.min_step > 0.0 && self.min_step <= 1.0) {
+            return fail("min_step", "must lie in (0, 1]");
+        }
+        if !(self.penalty_factor.is_finite() && self.penalty_factor >= 1.0) {
+            return fail("penalty_factor", "must be finite and at least 1");
+        }
+        if !(self.min_eigenvalue.is_finite() && self.min_eigenvalue >= 0.0) {
+            return fail("min_eigenvalue", "must be finite and non-negative");
+        }
+        if self.max_time == Some(Duration::ZERO) {
+            return fail("max_time", "must be positive (use None for no limit)");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_bad_values_are_named() {
+        assert!(SqpSettings::default().validate().is_ok());
+        let s = SqpSettings {
+            backtrack: 1.0,
+            ..SqpSettings::default()
+        };
+        assert_eq!(s.validate().unwrap_err().field, "backtrack");
+        let s = SqpSettings {
+            tol_primal: f64::NAN,
+            ..SqpSettings::default()
+        };
+        assert_eq!(s.validate().unwrap_err().field, "tol_primal");
+    }
+}
