@@ -1,0 +1,149 @@
+//! Counts heap allocations during solves with a counting global allocator (this file is its
+//! own test binary, so the allocator sees only these tests; counts are per thread).
+//!
+//! The SQP itself must not allocate: a solve that evaluates the model and the KKT
+//! residuals but solves no QP allocates nothing, and every other solve allocates exactly
+//! `c` times per QP — what clarabel's interior-point solve allocates internally.
+
+mod fixtures;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use fixtures::{Holonomic, PathFollowing};
+use nmpc_runtime::{Model, Ocp, SolveStatus, Sqp, SqpMode, SqpSettings};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+fn holonomic(mode: SqpMode, max_iter: usize) -> Sqp<Holonomic> {
+    let lim = Holonomic::WHEEL_LIMIT;
+    let pi = std::f64::consts::PI;
+    let model = Holonomic::new(0.1, [1.0; 3], [0.05; 3], 0.127, 0.223, 0.205);
+    let ocp = Ocp::new(model, 10)
+        .unwrap()
+        .state_bounds(&[-2.0, -2.0, -pi], &[2.0, 2.0, pi])
+        .unwrap()
+        .path_bounds(&[-lim; 4], &[lim; 4])
+        .unwrap();
+    let settings = SqpSettings {
+        mode,
+        max_iter,
+        ..SqpSettings::default()
+    };
+    Sqp::new(ocp, settings).unwrap()
+}
+
+/// Runs `steps` closed-loop steps and returns (allocations, QP solves, SQP iterations).
+fn closed_loop<M: Model + Clone>(
+    sqp: &mut Sqp<M>,
+    x0: &[f64],
+    steps: usize,
+) -> (usize, usize, usize) {
+    let model = sqp.ocp().model().clone();
+    let mut x = x0.to_vec();
+    let mut next = x.clone();
+    let mut u = vec![0.0; M::NU];
+    let (mut qps, mut iterations) = (0, 0);
+    let before = allocations();
+    for _ in 0..steps {
+        let sol = sqp.solve(&x).unwrap();
+        assert!(sol.status.has_iterate(), "{:?}", sol.status);
+        // Every QP of a solve is followed by a step, except when a QP fails.
+        qps += sol.iterations;
+        iterations += sol.iterations;
+        u.copy_from_slice(sol.u(0));
+        model.dynamics(&x, &u, &[], 0.0, &mut next);
+        std::mem::swap(&mut x, &mut next);
+    }
+    (allocations() - before, qps, iterations)
+}
+
+#[test]
+fn the_sqp_loop_does_not_allocate_beyond_clarabel() {
+    let x0 = [1.0, -0.6, 1.5];
+
+    // Evaluation only (max_iter = 0): no QP, no allocation at all.
+    let mut eval_only = holonomic(SqpMode::Full, 0);
+    eval_only.solve(&x0).unwrap();
+    let before = allocations();
+    for _ in 0..5 {
+        let sol = eval_only.solve(&x0).unwrap();
+        assert_eq!(sol.status, SolveStatus::MaxIterations);
+    }
+    assert_eq!(
+        allocations() - before,
+        0,
+        "model evaluation, residuals and warm start allocate"
+    );
+
+    // Full SQP along a closed loop: allocations are a fixed number per QP (clarabel's).
+    let mut sqp = holonomic(SqpMode::Full, 50);
+    sqp.solve(&x0).unwrap();
+    let (allocs, qps, iterations) = closed_loop(&mut sqp, &x0, 20);
+    assert!(qps > 20);
+    let per_qp = allocs / qps;
+    assert_eq!(
+        allocs,
+        per_qp * qps,
+        "allocations are not a multiple of the QP count"
+    );
+    println!(
+        "holonomic N = 10, full SQP: {allocs} allocations in 20 solves ({iterations} iterations): \
+         {per_qp} per QP, {:.1} per solve",
+        allocs as f64 / 20.0
+    );
+    assert!(per_qp <= 4, "clarabel allocates {per_qp} times per QP");
+
+    // Real-time iterations: one QP per solve.
+    let mut rti = holonomic(SqpMode::RealTimeIteration, 50);
+    rti.solve(&x0).unwrap();
+    let (allocs, _, _) = closed_loop(&mut rti, &x0, 20);
+    println!("holonomic N = 10, RTI: {allocs} allocations in 20 feedbacks");
+    assert_eq!(allocs, 20 * per_qp);
+}
+
+#[test]
+fn path_following_solves_allocate_only_in_clarabel() {
+    let pf = PathFollowing::thesis();
+    let ocp = Ocp::new(pf, 28)
+        .unwrap()
+        .control_bounds(&[-2.0, -2.0, -2.0, 0.0], &[2.0, 2.0, 2.0, 1.0])
+        .unwrap()
+        .state_bounds(
+            &[-16.0, -11.0, f64::NEG_INFINITY, -15.0],
+            &[2.0, 11.0, f64::INFINITY, 0.0],
+        )
+        .unwrap();
+    let mut sqp = Sqp::new(ocp, SqpSettings::default()).unwrap();
+    let x0 = [-12.0, 2.0, 0.0, -12.0];
+    sqp.solve(&x0).unwrap();
+    let (allocs, qps, _) = closed_loop(&mut sqp, &x0, 3);
+    println!("path following N = 28: {allocs} allocations for {qps} QPs");
+    assert_eq!(allocs % qps.max(1), 0);
+    assert!(allocs / qps.max(1) <= 4);
+}

@@ -1,0 +1,247 @@
+//! Closed loops: warm-started SQP and real-time iterations stabilise the holonomic robot;
+//! the value function decreases as the thesis' stability theory predicts.
+
+mod fixtures;
+
+use fixtures::Holonomic;
+use nmpc_runtime::{
+    simulate, simulate_with_plant, Ocp, Simulation, SolveStatus, Sqp, SqpMode, SqpSettings,
+    StopReason, WarmStart,
+};
+
+const PI: f64 = std::f64::consts::PI;
+
+/// The holonomic robot with the thesis' constraints over `n` intervals of `tau`.
+fn holonomic(n: usize, tau: f64, lambda: f64) -> Ocp<Holonomic> {
+    let lim = Holonomic::WHEEL_LIMIT;
+    let model = Holonomic::new(tau, [1.0; 3], [lambda; 3], 0.127, 0.223, 0.205);
+    Ocp::new(model, n)
+        .unwrap()
+        .state_bounds(&[-2.0, -2.0, -PI], &[2.0, 2.0, PI])
+        .unwrap()
+        .path_bounds(&[-lim; 4], &[lim; 4])
+        .unwrap()
+}
+
+fn norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+/// The thesis' stopping rule (§3.5): `‖x(n) − x*‖ ≤ 0.05`.
+fn arrived(_: usize, x: &[f64]) -> bool {
+    norm(x) <= 0.05
+}
+
+fn settings(warm_start: WarmStart, mode: SqpMode) -> SqpSettings {
+    SqpSettings {
+        warm_start,
+        mode,
+        ..SqpSettings::default()
+    }
+}
+
+#[test]
+fn warm_started_closed_loop_converges_and_saves_iterations() {
+    let x0 = [1.0, -0.6, 1.5];
+    let options = Simulation {
+        max_steps: 200,
+        stop_on_failure: true,
+    };
+    let mut warm = Sqp::new(
+        holonomic(10, 0.1, 0.05),
+        settings(WarmStart::ShiftPropagate, SqpMode::Full),
+    )
+    .unwrap();
+    let rec = simulate(&mut warm, &x0, &options, arrived).unwrap();
+    assert_eq!(
+        rec.stop,
+        StopReason::Criterion,
+        "final state {:?}",
+        rec.final_state()
+    );
+    assert!(rec.status.iter().all(|s| *s == SolveStatus::Solved));
+    // V_N decreases along the closed loop (relaxed Lyapunov inequality, thesis eq. 2.37).
+    for n in 1..rec.steps() {
+        assert!(
+            rec.value_function[n] < rec.value_function[n - 1],
+            "V_N increased at step {n}"
+        );
+    }
+    // The wheel-speed limit holds for every applied control.
+    let h = fixtures::wheel_matrix(0.223, 0.205);
+    for n in 0..rec.steps() {
+        let u = rec.u(n);
+        for row in h {
+            let w: f64 = (0..3).map(|j| row[j] * u[j]).sum::<f64>() / 0.127;
+            assert!(w.abs() <= Holonomic::WHEEL_LIMIT + 1e-6);
+        }
+    }
+
+    let mut cold = Sqp::new(
+        holonomic(10, 0.1, 0.05),
+        settings(WarmStart::Cold, SqpMode::Full),
+    )
+    .unwrap();
+    let cold_rec = simulate(&mut cold, &x0, &options, arrived).unwrap();
+    assert_eq!(cold_rec.steps(), rec.steps());
+    let (w, c): (usize, usize) = (
+        rec.iterations.iter().sum(),
+        cold_rec.iterations.iter().sum(),
+    );
+    assert!(w < c, "warm start took {w} iterations, cold start {c}");
+    // Both solve the same OCPs: the closed loops coincide.
+    for n in 0..=rec.steps() {
+        for i in 0..3 {
+            assert!((rec.x(n)[i] - cold_rec.x(n)[i]).abs() < 1e-6);
+        }
+    }
+}
+
+#[test]
+fn real_time_iteration_closed_loop_converges() {
+    let x0 = [1.5, -1.0, 2.5];
+    let options = Simulation {
+        max_steps: 200,
+        stop_on_failure: true,
+    };
+    let mut rti = Sqp::new(
+        holonomic(10, 0.1, 0.05),
+        settings(WarmStart::ShiftPropagate, SqpMode::RealTimeIteration),
+    )
+    .unwrap();
+    let rec = simulate(&mut rti, &x0, &options, arrived).unwrap();
+    assert_eq!(
+        rec.stop,
+        StopReason::Criterion,
+        "final state {:?}",
+        rec.final_state()
+    );
+    assert!(rec
+        .status
+        .iter()
+        .all(|s| *s == SolveStatus::RealTimeIteration));
+    assert!(rec.iterations.iter().all(|&i| i == 1));
+    assert!(rec.preparation.iter().all(|d| !d.is_zero()));
+
+    // The real-time iterations track the optimal closed loop: the accumulated cost is
+    // within a few percent of the fully converged controller's.
+    let mut full = Sqp::new(holonomic(10, 0.1, 0.05), SqpSettings::default()).unwrap();
+    let opt = simulate(&mut full, &x0, &options, arrived).unwrap();
+    let cost = |r: &nmpc_runtime::ClosedLoopRecord| r.stage_cost.iter().sum::<f64>();
+    let (c_rti, c_opt) = (cost(&rec), cost(&opt));
+    assert!(
+        c_rti < 1.05 * c_opt,
+        "RTI closed-loop cost {c_rti}, optimal {c_opt}"
+    );
+}
+
+#[test]
+fn repeated_real_time_iterations_at_one_state_converge_to_the_optimum() {
+    // Without shifting and with the state held fixed, each feedback is one full SQP step:
+    // the iterates converge to the fully solved OCP and the residuals vanish.
+    let x0 = [1.2, -0.7, 2.0];
+    let tight = SqpSettings {
+        tol_stationarity: 1e-11,
+        ..SqpSettings::default()
+    };
+    let mut full = Sqp::new(holonomic(10, 0.1, 0.05), tight).unwrap();
+    let opt = nmpc_runtime::OwnedSolution::from(full.solve(&x0).unwrap());
+    assert_eq!(opt.status, SolveStatus::Solved);
+    let mut rti = Sqp::new(
+        holonomic(10, 0.1, 0.05),
+        settings(WarmStart::Previous, SqpMode::RealTimeIteration),
+    )
+    .unwrap();
+    let mut stationarity = Vec::new();
+    for _ in 0..20 {
+        let sol = rti.solve(&x0).unwrap();
+        stationarity.push(sol.residuals.stationarity);
+    }
+    let sol = rti.last_solution().unwrap();
+    for k in 0..10 {
+        for i in 0..3 {
+            assert!((sol.u(k)[i] - opt.u[k][i]).abs() < 1e-9, "u_{k}[{i}]");
+        }
+    }
+    assert!((sol.objective - opt.objective).abs() < 1e-9 * opt.objective);
+    // Linear convergence: the mirrored Hessian blocks are not the exact Hessian.
+    assert!(stationarity.last().unwrap() < &1e-10, "{stationarity:?}");
+}
+
+#[test]
+fn explicit_prepare_and_feedback_split() {
+    let mut sqp = Sqp::new(
+        holonomic(10, 0.1, 0.05),
+        settings(WarmStart::ShiftPropagate, SqpMode::RealTimeIteration),
+    )
+    .unwrap();
+    let mut x = vec![1.0, 1.0, -1.0];
+    let model = sqp.ocp().model().clone();
+    for _ in 0..60 {
+        sqp.prepare().unwrap();
+        let sol = sqp.feedback(&x).unwrap();
+        assert_eq!(sol.status, SolveStatus::RealTimeIteration);
+        assert!(!sol.timing.preparation.is_zero());
+        let u = sol.u(0).to_vec();
+        let mut next = vec![0.0; 3];
+        nmpc_runtime::Model::dynamics(&model, &x, &u, &[], 0.0, &mut next);
+        x = next;
+    }
+    assert!(norm(&x) < 0.05, "{x:?}");
+    // prepare() is idempotent until the next feedback.
+    sqp.prepare().unwrap();
+    sqp.prepare().unwrap();
+}
+
+/// Thesis §3.5 (Fig. 3.2, right): with the shortest horizon N = 2, τ = 0.025 and λ = 0.05,
+/// the value function decreases monotonically along the closed loop from `(2, 2, π)`, and
+/// the relaxed Lyapunov inequality `V_2(x⁺) ≤ V_2(x) − α ℓ(x, μ_2(x))` holds with the
+/// performance bound `ᾱ_2 = 0.01238` of eq. (3.18).
+#[test]
+fn shortest_horizon_value_function_decreases() {
+    let mut sqp = Sqp::new(holonomic(2, 0.025, 0.05), SqpSettings::default()).unwrap();
+    let options = Simulation {
+        max_steps: 150,
+        stop_on_failure: true,
+    };
+    let rec = simulate(&mut sqp, &[2.0, 2.0, PI], &options, arrived).unwrap();
+    assert_eq!(rec.stop, StopReason::StepLimit);
+    assert!(rec.status.iter().all(|s| *s == SolveStatus::Solved));
+    let alpha = 0.01238;
+    for n in 1..rec.steps() {
+        let decrease = rec.value_function[n - 1] - rec.value_function[n];
+        assert!(
+            decrease >= alpha * rec.stage_cost[n - 1],
+            "step {n}: V decreased by {decrease}, α ℓ = {}",
+            alpha * rec.stage_cost[n - 1]
+        );
+    }
+    assert!(norm(rec.final_state()) < norm(&[2.0, 2.0, PI]));
+}
+
+#[test]
+fn a_custom_plant_receives_the_controls() {
+    let mut sqp = Sqp::new(holonomic(10, 0.1, 0.05), SqpSettings::default()).unwrap();
+    let model = sqp.ocp().model().clone();
+    // The model plus a constant drift: the record must hold the plant's states.
+    let mut calls = 0;
+    let plant = |x: &[f64], u: &[f64], next: &mut [f64]| {
+        nmpc_runtime::Model::dynamics(&model, x, u, &[], 0.0, next);
+        next[0] += 0.01;
+        calls += 1;
+    };
+    let options = Simulation {
+        max_steps: 5,
+        stop_on_failure: false,
+    };
+    let rec =
+        simulate_with_plant(&mut sqp, &[1.0, 0.0, 0.0], &options, plant, |_, _| false).unwrap();
+    assert_eq!(calls, 5);
+    assert_eq!(rec.stop, StopReason::StepLimit);
+    for n in 0..5 {
+        let mut want = [0.0; 3];
+        nmpc_runtime::Model::dynamics(&model, rec.x(n), rec.u(n), &[], 0.0, &mut want);
+        assert!((rec.x(n + 1)[0] - want[0] - 0.01).abs() < 1e-15);
+        assert!((rec.x(n + 1)[1] - want[1]).abs() < 1e-15);
+    }
+}
