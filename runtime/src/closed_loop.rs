@@ -70,6 +70,8 @@ pub struct ClosedLoopRecord {
     pub status: Vec<SolveStatus>,
     /// SQP iterations of each solve.
     pub iterations: Vec<usize>,
+    /// QP backend iterations of each solve (summed over its QPs).
+    pub qp_iterations: Vec<u32>,
     /// Timing of each solve (for real-time iterations: of the feedback phase, whose
     /// `preparation` field is the preparation that built its QP).
     pub timing: Vec<Timing>,
@@ -159,6 +161,7 @@ pub fn simulate_with_plant<M: Model, Q: QpSolver>(
         stage_cost: Vec::new(),
         status: Vec::new(),
         iterations: Vec::new(),
+        qp_iterations: Vec::new(),
         timing: Vec::new(),
         preparation: Vec::new(),
         stop: StopReason::StepLimit,
@@ -172,8 +175,13 @@ pub fn simulate_with_plant<M: Model, Q: QpSolver>(
             return Ok(record);
         }
         let sol = sqp.solve(&x)?;
-        let (status, objective, iterations, timing) =
-            (sol.status, sol.objective, sol.iterations, sol.timing);
+        let (status, objective, iterations, qp_iterations, timing) = (
+            sol.status,
+            sol.objective,
+            sol.iterations,
+            sol.qp_iterations,
+            sol.timing,
+        );
         u.copy_from_slice(sol.u(0));
         let ocp = sqp.ocp();
         let cost = ocp
@@ -185,6 +193,7 @@ pub fn simulate_with_plant<M: Model, Q: QpSolver>(
         record.stage_cost.push(cost);
         record.status.push(status);
         record.iterations.push(iterations);
+        record.qp_iterations.push(qp_iterations);
         record.timing.push(timing);
         record.states.extend_from_slice(&next);
         let prepared = if rti {

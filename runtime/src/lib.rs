@@ -27,7 +27,7 @@ pub use model::{
     CodegenReport, KernelReport, Model, Sparsity, StageDerivatives, TerminalDerivatives, TimeDomain,
 };
 pub use ocp::{Ocp, OcpError};
-pub use qp::{ClarabelQp, ClarabelSettings, QpSolver};
+pub use qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiQp, RiccatiSettings};
 pub use solution::{
     KktResiduals, Multipliers, OwnedSolution, Solution, SolveError, SolveStatus, Timing,
 };

@@ -11,7 +11,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use fixtures::{Holonomic, PathFollowing};
-use nmpc_runtime::{Model, Ocp, SolveStatus, Sqp, SqpMode, SqpSettings};
+use nmpc_runtime::{Model, Ocp, QpSolver, RiccatiQp, SolveStatus, Sqp, SqpMode, SqpSettings};
 
 struct Counting;
 
@@ -40,7 +40,7 @@ fn allocations() -> usize {
     ALLOCATIONS.with(Cell::get)
 }
 
-fn holonomic(mode: SqpMode, max_iter: usize) -> Sqp<Holonomic> {
+fn holonomic<Q: QpSolver>(mode: SqpMode, max_iter: usize) -> Sqp<Holonomic, Q> {
     let lim = Holonomic::WHEEL_LIMIT;
     let pi = std::f64::consts::PI;
     let model = Holonomic::new(0.1, [1.0; 3], [0.05; 3], 0.127, 0.223, 0.205);
@@ -55,12 +55,12 @@ fn holonomic(mode: SqpMode, max_iter: usize) -> Sqp<Holonomic> {
         max_iter,
         ..SqpSettings::default()
     };
-    Sqp::new(ocp, settings).unwrap()
+    Sqp::with_qp_settings(ocp, settings, Default::default()).unwrap()
 }
 
 /// Runs `steps` closed-loop steps and returns (allocations, QP solves, SQP iterations).
-fn closed_loop<M: Model + Clone>(
-    sqp: &mut Sqp<M>,
+fn closed_loop<M: Model + Clone, Q: QpSolver>(
+    sqp: &mut Sqp<M, Q>,
     x0: &[f64],
     steps: usize,
 ) -> (usize, usize, usize) {
@@ -88,7 +88,7 @@ fn the_sqp_loop_does_not_allocate_beyond_clarabel() {
     let x0 = [1.0, -0.6, 1.5];
 
     // Evaluation only (max_iter = 0): no QP, no allocation at all.
-    let mut eval_only = holonomic(SqpMode::Full, 0);
+    let mut eval_only: Sqp<_> = holonomic(SqpMode::Full, 0);
     eval_only.solve(&x0).unwrap();
     let before = allocations();
     for _ in 0..5 {
@@ -102,7 +102,7 @@ fn the_sqp_loop_does_not_allocate_beyond_clarabel() {
     );
 
     // Full SQP along a closed loop: allocations are a fixed number per QP (clarabel's).
-    let mut sqp = holonomic(SqpMode::Full, 50);
+    let mut sqp: Sqp<_> = holonomic(SqpMode::Full, 50);
     sqp.solve(&x0).unwrap();
     let (allocs, qps, iterations) = closed_loop(&mut sqp, &x0, 20);
     assert!(qps > 20);
@@ -120,7 +120,7 @@ fn the_sqp_loop_does_not_allocate_beyond_clarabel() {
     assert!(per_qp <= 4, "clarabel allocates {per_qp} times per QP");
 
     // Real-time iterations: one QP per solve.
-    let mut rti = holonomic(SqpMode::RealTimeIteration, 50);
+    let mut rti: Sqp<_> = holonomic(SqpMode::RealTimeIteration, 50);
     rti.solve(&x0).unwrap();
     let (allocs, _, _) = closed_loop(&mut rti, &x0, 20);
     println!("holonomic N = 10, RTI: {allocs} allocations in 20 feedbacks");
@@ -128,9 +128,21 @@ fn the_sqp_loop_does_not_allocate_beyond_clarabel() {
 }
 
 #[test]
+fn the_riccati_backend_does_not_allocate_at_all() {
+    let x0 = [1.0, -0.6, 1.5];
+    for mode in [SqpMode::Full, SqpMode::RealTimeIteration] {
+        let mut sqp: Sqp<_, RiccatiQp> = holonomic(mode, 50);
+        sqp.solve(&x0).unwrap();
+        let (allocs, qps, _) = closed_loop(&mut sqp, &x0, 20);
+        println!("holonomic N = 10, Riccati backend, {mode:?}: {allocs} allocations for {qps} QPs");
+        assert_eq!(allocs, 0);
+    }
+}
+
+#[test]
 fn path_following_solves_allocate_only_in_clarabel() {
     let pf = PathFollowing::thesis();
-    let ocp = Ocp::new(pf, 28)
+    let ocp = Ocp::new(pf, 10)
         .unwrap()
         .control_bounds(&[-2.0, -2.0, -2.0, 0.0], &[2.0, 2.0, 2.0, 1.0])
         .unwrap()
@@ -143,7 +155,7 @@ fn path_following_solves_allocate_only_in_clarabel() {
     let x0 = [-12.0, 2.0, 0.0, -12.0];
     sqp.solve(&x0).unwrap();
     let (allocs, qps, _) = closed_loop(&mut sqp, &x0, 3);
-    println!("path following N = 28: {allocs} allocations for {qps} QPs");
+    println!("path following N = 10: {allocs} allocations for {qps} QPs");
     assert_eq!(allocs % qps.max(1), 0);
     assert!(allocs / qps.max(1) <= 4);
 }

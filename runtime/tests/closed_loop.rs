@@ -5,8 +5,8 @@ mod fixtures;
 
 use fixtures::Holonomic;
 use nmpc_runtime::{
-    simulate, simulate_with_plant, Ocp, Simulation, SolveStatus, Sqp, SqpMode, SqpSettings,
-    StopReason, WarmStart,
+    simulate, simulate_with_plant, ClarabelQp, Ocp, QpSolver, RiccatiQp, Simulation, SolveStatus,
+    Sqp, SqpMode, SqpSettings, StopReason, WarmStart,
 };
 
 const PI: f64 = std::f64::consts::PI;
@@ -99,14 +99,20 @@ fn warm_started_closed_loop_converges_and_saves_iterations() {
 
 #[test]
 fn real_time_iteration_closed_loop_converges() {
+    real_time_iterations::<ClarabelQp>();
+    real_time_iterations::<RiccatiQp>();
+}
+
+fn real_time_iterations<Q: QpSolver>() {
     let x0 = [1.5, -1.0, 2.5];
     let options = Simulation {
         max_steps: 200,
         stop_on_failure: true,
     };
-    let mut rti = Sqp::new(
+    let mut rti = Sqp::<_, Q>::with_qp_settings(
         holonomic(10, 0.1, 0.05),
         settings(WarmStart::ShiftPropagate, SqpMode::RealTimeIteration),
+        Default::default(),
     )
     .unwrap();
     let rec = simulate(&mut rti, &x0, &options, arrived).unwrap();

@@ -9,7 +9,7 @@ mod fixtures;
 
 use fixtures::Lq;
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Matrix3x2, Vector3};
-use nmpc_runtime::{Ocp, SolveStatus, Sqp, SqpSettings};
+use nmpc_runtime::{ClarabelQp, Ocp, QpSolver, RiccatiQp, SolveStatus, Sqp, SqpSettings};
 
 fn matrices(
     m: &Lq,
@@ -30,6 +30,11 @@ fn matrices(
 
 #[test]
 fn one_iteration_reproduces_the_riccati_solution() {
+    riccati_solution::<ClarabelQp>();
+    riccati_solution::<RiccatiQp>();
+}
+
+fn riccati_solution<Q: QpSolver>() {
     let model = Lq::default();
     let (a, b, q, r, pf) = matrices(&model);
     let n = 12;
@@ -55,7 +60,8 @@ fn one_iteration_reproduces_the_riccati_solution() {
     let value = (x0.transpose() * p[0] * x0)[0];
 
     let ocp = Ocp::new(model, n).unwrap();
-    let mut sqp = Sqp::new(ocp, SqpSettings::default()).unwrap();
+    let mut sqp =
+        Sqp::<_, Q>::with_qp_settings(ocp, SqpSettings::default(), Default::default()).unwrap();
     let sol = sqp.solve(x0.as_slice()).unwrap();
     assert_eq!(sol.status, SolveStatus::Solved);
     assert_eq!(
@@ -134,11 +140,17 @@ fn tracking_oracle(m: &Lq, n: usize, x0: &[f64], refs: &[[f64; 3]]) -> DVector<f
 
 #[test]
 fn per_stage_parameters_take_effect_between_solves() {
+    parameters::<ClarabelQp>();
+    parameters::<RiccatiQp>();
+}
+
+fn parameters<Q: QpSolver>() {
     let model = Lq::default();
     let n = 8;
     let x0 = [0.2, 0.1, -0.3];
     let ocp = Ocp::new(model.clone(), n).unwrap();
-    let mut sqp = Sqp::new(ocp, SqpSettings::default()).unwrap();
+    let mut sqp =
+        Sqp::<_, Q>::with_qp_settings(ocp, SqpSettings::default(), Default::default()).unwrap();
 
     // First a regulation problem (zero references) ...
     let zero = vec![[0.0; 3]; n + 1];

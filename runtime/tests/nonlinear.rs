@@ -20,7 +20,7 @@ mod fixtures;
 use fixtures::generic::Generic;
 use fixtures::{Holonomic, Tracking};
 use nalgebra::DVector;
-use nmpc_runtime::{Model, Ocp, SolveStatus, Sqp, SqpSettings};
+use nmpc_runtime::{ClarabelQp, Model, Ocp, QpSolver, RiccatiQp, SolveStatus, Sqp, SqpSettings};
 use num_dual::{hessian, jacobian, Dual2DVec64, DualDVec64};
 
 const N: usize = 5;
@@ -204,8 +204,14 @@ fn manufactured_solution_is_a_strict_local_minimiser() {
 
 #[test]
 fn sqp_finds_the_manufactured_optimum_and_its_active_set() {
+    manufactured_optimum::<ClarabelQp>();
+    manufactured_optimum::<RiccatiQp>();
+}
+
+fn manufactured_optimum<Q: QpSolver>() {
     let s = manufacture();
-    let mut sqp = Sqp::new(s.ocp, SqpSettings::default()).unwrap();
+    let mut sqp =
+        Sqp::<_, Q>::with_qp_settings(s.ocp, SqpSettings::default(), Default::default()).unwrap();
     let sol = sqp.solve(&s.x[0]).unwrap();
     assert_eq!(sol.status, SolveStatus::Solved, "{:?}", sol.residuals);
     assert!(sol.iterations <= 15, "{} iterations", sol.iterations);
@@ -364,6 +370,11 @@ fn brute_force_second_stage_cost(x0: [f64; 3]) -> f64 {
 /// not the 1.9887 printed in the table, so those are checked against the search only.
 #[test]
 fn holonomic_value_function_matches_thesis_table_3_1() {
+    table_3_1::<ClarabelQp>();
+    table_3_1::<RiccatiQp>();
+}
+
+fn table_3_1<Q: QpSolver>() {
     let model = Holonomic::thesis();
     let lim = Holonomic::WHEEL_LIMIT;
     let pi = std::f64::consts::PI;
@@ -373,7 +384,8 @@ fn holonomic_value_function_matches_thesis_table_3_1() {
         .unwrap()
         .path_bounds(&[-lim; 4], &[lim; 4])
         .unwrap();
-    let mut sqp = Sqp::new(ocp, SqpSettings::default()).unwrap();
+    let mut sqp =
+        Sqp::<_, Q>::with_qp_settings(ocp, SqpSettings::default(), Default::default()).unwrap();
     for (x0, thesis) in [
         ([0.0, 2.0, pi], Some(1.9877)),
         ([-2.0, 0.0, pi], Some(1.9877)),

@@ -6,8 +6,8 @@ use std::time::Duration;
 
 use fixtures::{Holonomic, Lq, Poisoned};
 use nmpc_runtime::{
-    Model, Ocp, OcpError, OwnedSolution, SetupError, SolveError, SolveStatus, Sparsity, Sqp,
-    SqpSettings, TimeDomain,
+    ClarabelQp, Model, Ocp, OcpError, OwnedSolution, QpSolver, RiccatiQp, SetupError, SolveError,
+    SolveStatus, Sparsity, Sqp, SqpSettings, TimeDomain,
 };
 
 fn holonomic_ocp(n: usize) -> Ocp<Holonomic> {
@@ -49,6 +49,11 @@ fn invalid_initial_states_are_errors() {
 
 #[test]
 fn jointly_infeasible_bounds_give_infeasible() {
+    infeasible::<ClarabelQp>();
+    infeasible::<RiccatiQp>();
+}
+
+fn infeasible<Q: QpSolver>() {
     // x_1 = A x_0 + B u_0 has first component (A x_0)_1 = 0 from x_0 = 0 whatever u_0
     // (B's first row is zero), so x_1[0] ≥ 1 cannot hold.
     let ocp = Ocp::new(Lq::default(), 4)
@@ -57,7 +62,8 @@ fn jointly_infeasible_bounds_give_infeasible() {
         .unwrap()
         .control_bounds(&[-1.0, -1.0], &[1.0, 1.0])
         .unwrap();
-    let mut sqp = Sqp::new(ocp, SqpSettings::default()).unwrap();
+    let mut sqp =
+        Sqp::<_, Q>::with_qp_settings(ocp, SqpSettings::default(), Default::default()).unwrap();
     let sol = sqp.solve(&[0.0, 0.0, 0.0]).unwrap();
     assert_eq!(sol.status, SolveStatus::Infeasible);
     assert_eq!(sol.iterations, 0);

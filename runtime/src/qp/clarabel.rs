@@ -44,6 +44,11 @@ pub struct ClarabelSettings {
     pub tol_infeas: f64,
     /// Rescale the data (Ruiz equilibration, computed once from the first QP's values).
     pub equilibrate: bool,
+    /// Relative tolerance of the iterative refinement of each KKT solve; larger values
+    /// stop refining earlier (cheaper, less accurate directions).
+    pub refinement_tol: f64,
+    /// Maximum iterative-refinement steps per KKT solve (0 disables refinement).
+    pub refinement_max_iter: u32,
 }
 
 impl Default for ClarabelSettings {
@@ -54,6 +59,8 @@ impl Default for ClarabelSettings {
             tol_feas: 1e-10,
             tol_infeas: 1e-9,
             equilibrate: true,
+            refinement_tol: 1e-13,
+            refinement_max_iter: 10,
         }
     }
 }
@@ -64,6 +71,7 @@ impl ClarabelSettings {
             ("tol_gap", self.tol_gap),
             ("tol_feas", self.tol_feas),
             ("tol_infeas", self.tol_infeas),
+            ("refinement_tol", self.refinement_tol),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(QpError(format!("{name} = {v} must be finite and positive")));
@@ -83,6 +91,9 @@ impl ClarabelSettings {
             tol_infeas_abs: self.tol_infeas,
             tol_infeas_rel: self.tol_infeas,
             equilibrate_enable: self.equilibrate,
+            iterative_refinement_enable: self.refinement_max_iter > 0,
+            iterative_refinement_reltol: self.refinement_tol,
+            iterative_refinement_max_iter: self.refinement_max_iter,
             ..DefaultSettings::default()
         })
     }

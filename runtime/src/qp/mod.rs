@@ -26,10 +26,12 @@
 //! negative when the lower side is. Stationarity then reads `HΔ + g + Eᵀλ + Σ_i ν_i a_i = 0`.
 
 mod clarabel;
+mod riccati;
 
 use std::time::Instant;
 
 pub use self::clarabel::{ClarabelQp, ClarabelSettings};
+pub use self::riccati::{RiccatiQp, RiccatiSettings};
 use crate::layout::OcpDims;
 
 /// Dimensions and structural non-zeros of the stage-structured QP, fixed at set-up.

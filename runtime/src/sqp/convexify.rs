@@ -9,7 +9,7 @@
 //! reserves — and makes the eigen-decompositions smaller.
 
 use super::settings::Regularization;
-use crate::linalg::{reconstruct, symmetric_eigen};
+use crate::linalg::{is_positive_definite, reconstruct, symmetric_eigen};
 use crate::model::Sparsity;
 
 /// The connected components of an `n × n` symmetric sparsity pattern.
@@ -104,6 +104,7 @@ pub struct BlockConvexifier {
     sub: Vec<f64>,
     vectors: Vec<f64>,
     lambda: Vec<f64>,
+    work: Vec<f64>,
     rebuilt: Vec<f64>,
 }
 
@@ -118,6 +119,7 @@ impl BlockConvexifier {
             sub: vec![0.0; m * m],
             vectors: vec![0.0; m * m],
             lambda: vec![0.0; m],
+            work: vec![0.0; m],
             rebuilt: vec![0.0; m * m],
         }
     }
@@ -146,10 +148,21 @@ impl BlockConvexifier {
                     self.sub[i + j * m] = block[gi + gj * n];
                 }
             }
+            // Most blocks are positive definite; a Cholesky factorisation proves it at a
+            // fraction of the cost of the eigen-decomposition.
+            if is_positive_definite(&self.sub, m, &mut self.rebuilt) {
+                continue;
+            }
             let scale = self.sub[..m * m].iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            symmetric_eigen(&mut self.sub, &mut self.vectors, m);
-            for i in 0..m {
-                self.lambda[i] = self.sub[i + i * m];
+            if !symmetric_eigen(
+                &self.sub,
+                m,
+                &mut self.vectors,
+                &mut self.lambda,
+                &mut self.work,
+            ) {
+                // Cannot happen for finite input; leave the block to the QP backend.
+                continue;
             }
             // Rounding makes the eigenvalues of a semidefinite matrix come out as tiny
             // negatives; those are not negative curvature.
