@@ -9,7 +9,9 @@
 //! the mean iterations and the time split (model / QP assembly / QP solve / line search)
 //! over the record are printed.
 //!
-//! Run: `cargo bench -p nmpc-runtime --bench sqp`.
+//! Run: `cargo bench -p nmpc-runtime --bench sqp`. With `NMPC_BENCH_CLOCK=cpu` the
+//! routines are timed by the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`) instead of
+//! wall time, which is the more faithful measure on a machine shared with other jobs.
 
 #[path = "../tests/fixtures/mod.rs"]
 mod fixtures;
@@ -104,6 +106,58 @@ fn record<M: Model, Q: QpSolver>(
     (0..rec.steps()).map(|k| rec.x(k).to_vec()).collect()
 }
 
+/// The clock the benchmarks read: wall time, or this thread's CPU time.
+#[derive(Clone, Copy)]
+enum Clock {
+    Wall(std::time::Instant),
+    Cpu(Duration),
+}
+
+fn use_cpu_clock() -> bool {
+    std::env::var("NMPC_BENCH_CLOCK").is_ok_and(|v| v == "cpu")
+}
+
+#[repr(C)]
+struct Timespec {
+    tv_sec: i64,
+    tv_nsec: i64,
+}
+
+extern "C" {
+    /// POSIX `clock_gettime` from the C library that std links on Linux.
+    fn clock_gettime(clock: i32, out: *mut Timespec) -> i32;
+}
+
+/// CPU time of the calling thread (`clock_gettime(CLOCK_THREAD_CPUTIME_ID)`, Linux).
+fn thread_cpu_time() -> Duration {
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut t = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid, writable timespec; the call only writes into it.
+    let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+}
+
+impl Clock {
+    fn start() -> Self {
+        if use_cpu_clock() {
+            Clock::Cpu(thread_cpu_time())
+        } else {
+            Clock::Wall(std::time::Instant::now())
+        }
+    }
+
+    fn elapsed(self) -> Duration {
+        match self {
+            Clock::Wall(t) => t.elapsed(),
+            Clock::Cpu(t) => thread_cpu_time().saturating_sub(t),
+        }
+    }
+}
+
 /// Benchmarks `solve` along the recorded states.
 fn bench_along<M: Model, Q: QpSolver>(
     c: &mut Criterion,
@@ -113,10 +167,14 @@ fn bench_along<M: Model, Q: QpSolver>(
 ) {
     let mut k = 0;
     c.bench_function(name, |b| {
-        b.iter(|| {
-            let sol = sqp.solve(black_box(&states[k])).unwrap();
-            black_box(sol.u(0)[0]);
-            k = (k + 1) % states.len();
+        b.iter_custom(|iters| {
+            let clock = Clock::start();
+            for _ in 0..iters {
+                let sol = sqp.solve(black_box(&states[k])).unwrap();
+                black_box(sol.u(0)[0]);
+                k = (k + 1) % states.len();
+            }
+            clock.elapsed()
         })
     });
 }
@@ -131,22 +189,27 @@ fn bench_rti<M: Model, Q: QpSolver>(
 ) {
     let mut k = 0;
     c.bench_function(&format!("{name}/prepare+feedback"), |b| {
-        b.iter(|| {
-            sqp.prepare().unwrap();
-            let sol = sqp.feedback(black_box(&states[k])).unwrap();
-            black_box(sol.u(0)[0]);
-            k = (k + 1) % states.len();
+        b.iter_custom(|iters| {
+            let clock = Clock::start();
+            for _ in 0..iters {
+                sqp.prepare().unwrap();
+                let sol = sqp.feedback(black_box(&states[k])).unwrap();
+                black_box(sol.u(0)[0]);
+                k = (k + 1) % states.len();
+            }
+            clock.elapsed()
         })
     });
     c.bench_function(&format!("{name}/feedback"), |b| {
         b.iter_custom(|iters| {
+            // The clock is read around each feedback only (preparations excluded).
             let mut total = Duration::ZERO;
             for _ in 0..iters {
                 sqp.prepare().unwrap();
-                let t = std::time::Instant::now();
+                let clock = Clock::start();
                 let sol = sqp.feedback(black_box(&states[k])).unwrap();
                 black_box(sol.u(0)[0]);
-                total += t.elapsed();
+                total += clock.elapsed();
                 k = (k + 1) % states.len();
             }
             total

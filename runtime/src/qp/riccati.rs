@@ -19,13 +19,16 @@
 //!
 //! ```text
 //! P_N = H̃_N, p_N = q̃_N;   for k = N−1 … 0, with P = P_{k+1}, p = p_{k+1}, b = −r_e,k+1:
-//!   R̄ = R + BᵀPB,  S̄ = S + BᵀPA,  Q̄ = Q + AᵀPA,  K = −R̄⁻¹S̄,  k = −R̄⁻¹(r + Bᵀ(Pb + p))
-//!   P_k = Q̄ + S̄ᵀK,  p_k = q + Aᵀ(Pb + p) + S̄ᵀk
-//! Δx_0 = −r_e,0,  Δu_k = KΔx_k + k,  Δx_{k+1} = AΔx_k + BΔu_k + b,  Δπ_k = −(P_kΔx_k + p_k)
+//!   R̄ = R + BᵀPB = L Lᵀ,  S̄ = S + BᵀPA,  Q̄ = Q + AᵀPA,  Y = L⁻¹S̄,  P_k = Q̄ − YᵀY
+//!   t = Pb + p,  z = L⁻¹(r + Bᵀt),  p_k = q + Aᵀt − Yᵀz
+//! Δx_0 = −r_e,0,  Δu_k = −L⁻ᵀ(YΔx_k + z),  Δx_{k+1} = AΔx_k + BΔu_k + b,
+//! Δπ_k = −(P_kΔx_k + p_k)
 //! ```
 //!
-//! The factorisation (`R̄`'s Cholesky factor, `S̄`, `P`) is computed once per iteration and
-//! reused for the corrector, whose right-hand side only needs the vector recursion.
+//! This is the square-root form of `K = −R̄⁻¹S̄`, `P_k = Q̄ + S̄ᵀK` (it keeps `P_k`
+//! symmetric by construction and needs no solves for `K`). The factorisation (`L`, `Y`,
+//! `P`) is computed once per iteration and reused for the corrector, whose right-hand side
+//! only needs the vector recursion.
 //!
 //! # Limits
 //! The QP must have a positive definite `R̄` at every stage (true when each control is
@@ -138,9 +141,8 @@ pub struct RiccatiQp {
     p_mat: Vec<f64>,
     p_vec: Vec<f64>,
     r_chol: Vec<f64>,
-    s_bar: Vec<f64>,
-    k_mat: Vec<f64>,
-    k_vec: Vec<f64>,
+    y_mat: Vec<f64>,
+    z_vec: Vec<f64>,
     scratch_pa: Vec<f64>,
     scratch_pb: Vec<f64>,
     scratch_x: Vec<f64>,
@@ -151,11 +153,6 @@ pub struct RiccatiQp {
 }
 
 impl RiccatiQp {
-    /// Whether a stage has controls (all but the terminal one).
-    fn has_controls(&self, k: usize) -> bool {
-        k < self.d.horizon
-    }
-
     /// `out = C_k y_k` (row values) for every row.
     fn c_times(&self, y: &[f64], out: &mut [f64]) {
         for st in &self.stages {
@@ -309,103 +306,55 @@ impl RiccatiQp {
             let pv_k = &mut pv_head[k * nx..];
             let h = &self.h_tilde[hessian_block(&d, k)];
             let q = &self.q_tilde[d.z(k)];
-            let s_bar = &mut self.s_bar[OcpDims::block(k, nu * nx)];
             let chol = &mut self.r_chol[OcpDims::block(k, nu * nu)];
-            let kk = &mut self.k_mat[OcpDims::block(k, nu * nx)];
-            let kv = &mut self.k_vec[OcpDims::block(k, nu)];
-            // Pb + p with b = −r_e,{k+1}.
-            let bvec = &self.r_e[OcpDims::block(k + 1, nx)];
-            let pbp = &mut self.scratch_x;
-            for i in 0..nx {
-                let mut acc = pv_next[i];
-                for j in 0..nx {
-                    acc -= p_next[i + j * nx] * bvec[j];
-                }
-                pbp[i] = acc;
-            }
+            let y_mat = &mut self.y_mat[OcpDims::block(k, nu * nx)];
+            let z_vec = &mut self.z_vec[OcpDims::block(k, nu)];
             if factorize {
                 let pa = &mut self.scratch_pa;
                 let pb = &mut self.scratch_pb;
-                matmul(p_next, a, pa, nx, nx, nx);
-                matmul(p_next, b, pb, nx, nx, nu);
-                // R̄ = R + BᵀPB, S̄ = S + BᵀPA (nu × nx), Q̄ = Q + AᵀPA → P_k.
+                mat_mul(p_next, a, pa, nx);
+                mat_mul(p_next, b, pb, nx);
+                // R̄ = R + BᵀPB, S̄ = S + BᵀPA (nu × nx, into Y), Q̄ = Q + AᵀPA (into P_k).
                 for j in 0..nu {
-                    for i in 0..nu {
-                        let mut acc = h[(nx + i) + (nx + j) * nz];
-                        for r in 0..nx {
-                            acc += b[r + i * nx] * pb[r + j * nx];
-                        }
-                        chol[i + j * nu] = acc;
-                    }
+                    copy_block(h, nz, nx, nx + j, &mut chol[j * nu..(j + 1) * nu]);
                 }
+                add_at_b(b, pb, chol, nx);
                 for j in 0..nx {
-                    for i in 0..nu {
-                        let mut acc = h[(nx + i) + j * nz];
-                        for r in 0..nx {
-                            acc += b[r + i * nx] * pa[r + j * nx];
-                        }
-                        s_bar[i + j * nu] = acc;
-                    }
+                    copy_block(h, nz, nx, j, &mut y_mat[j * nu..(j + 1) * nu]);
                 }
+                add_at_b(b, pa, y_mat, nx);
                 for j in 0..nx {
-                    for i in 0..nx {
-                        let mut acc = h[i + j * nz];
-                        for r in 0..nx {
-                            acc += a[r + i * nx] * pa[r + j * nx];
-                        }
-                        p_k[i + j * nx] = acc;
-                    }
+                    copy_block(h, nz, 0, j, &mut p_k[j * nx..(j + 1) * nx]);
                 }
+                add_at_b(a, pa, p_k, nx);
                 if !cholesky(chol, nu) {
                     return false;
                 }
-                // K = −R̄⁻¹ S̄.
-                kk.copy_from_slice(s_bar);
-                for j in 0..nx {
-                    cholesky_solve(chol, &mut kk[j * nu..(j + 1) * nu], nu);
+                // Y = L⁻¹ S̄, P_k = Q̄ − YᵀY.
+                for col in y_mat.chunks_exact_mut(nu) {
+                    forward_substitute(chol, col, nu);
                 }
-                for v in kk.iter_mut() {
-                    *v = -*v;
-                }
-                // P_k += S̄ᵀ K, symmetrised.
                 for j in 0..nx {
+                    let yj = &y_mat[j * nu..(j + 1) * nu];
                     for i in 0..nx {
-                        let mut acc = 0.0;
-                        for r in 0..nu {
-                            acc += s_bar[r + i * nu] * kk[r + j * nu];
-                        }
-                        p_k[i + j * nx] += acc;
-                    }
-                }
-                for j in 0..nx {
-                    for i in 0..j {
-                        let avg = 0.5 * (p_k[i + j * nx] + p_k[j + i * nx]);
-                        p_k[i + j * nx] = avg;
-                        p_k[j + i * nx] = avg;
+                        p_k[i + j * nx] -= dot(&y_mat[i * nu..(i + 1) * nu], yj);
                     }
                 }
             }
-            // k = −R̄⁻¹(q_u + Bᵀ(Pb + p)); p_k = q_x + Aᵀ(Pb + p) + S̄ᵀk.
-            for i in 0..nu {
-                let mut acc = q[nx + i];
-                for r in 0..nx {
-                    acc += b[r + i * nx] * pbp[r];
-                }
-                kv[i] = acc;
+            // t = Pb + p with b = −r_e,{k+1}; z = L⁻¹(r + Bᵀt); p_k = q + Aᵀt − Yᵀz.
+            let t = &mut self.scratch_x;
+            t.copy_from_slice(pv_next);
+            let bvec = &self.r_e[OcpDims::block(k + 1, nx)];
+            for (j, bj) in bvec.iter().enumerate() {
+                axpy(-bj, &p_next[j * nx..(j + 1) * nx], t);
             }
-            cholesky_solve(chol, kv, nu);
-            for v in kv.iter_mut() {
-                *v = -*v;
+            for (i, zi) in z_vec.iter_mut().enumerate() {
+                *zi = q[nx + i] + dot(&b[i * nx..(i + 1) * nx], t);
             }
-            for i in 0..nx {
-                let mut acc = q[i];
-                for r in 0..nx {
-                    acc += a[r + i * nx] * pbp[r];
-                }
-                for r in 0..nu {
-                    acc += s_bar[r + i * nu] * kv[r];
-                }
-                pv_k[i] = acc;
+            forward_substitute(chol, z_vec, nu);
+            for (i, pi) in pv_k[..nx].iter_mut().enumerate() {
+                *pi = q[i] + dot(&a[i * nx..(i + 1) * nx], t)
+                    - dot(&y_mat[i * nu..(i + 1) * nu], z_vec);
             }
         }
 
@@ -417,36 +366,42 @@ impl RiccatiQp {
             let xk = d.x(k);
             // Δπ_k = −(P_k Δx_k + p_k).
             let p_k = &self.p_mat[OcpDims::block(k, nx * nx)];
-            let pv_k = &self.p_vec[OcpDims::block(k, nx)];
-            for i in 0..nx {
-                let mut acc = pv_k[i];
-                for j in 0..nx {
-                    acc += p_k[i + j * nx] * self.dy[xk.start + j];
-                }
-                self.dpi[k * nx + i] = -acc;
+            let dpi = &mut self.dpi[OcpDims::block(k, nx)];
+            dpi.copy_from_slice(&self.p_vec[OcpDims::block(k, nx)]);
+            for (j, xj) in self.dy[xk.clone()].iter().enumerate() {
+                axpy(*xj, &p_k[j * nx..(j + 1) * nx], dpi);
             }
-            if !self.has_controls(k) {
+            for v in dpi.iter_mut() {
+                *v = -*v;
+            }
+            if k == n_h {
                 break;
             }
-            let kk = &self.k_mat[OcpDims::block(k, nu * nx)];
-            let kv = &self.k_vec[OcpDims::block(k, nu)];
-            let uk = d.u(k);
-            for i in 0..nu {
-                let mut acc = kv[i];
-                for j in 0..nx {
-                    acc += kk[i + j * nu] * self.dy[xk.start + j];
-                }
-                self.dy[uk.start + i] = acc;
+            // Δu_k = −L⁻ᵀ(Y Δx_k + z).
+            let y_mat = &self.y_mat[OcpDims::block(k, nu * nx)];
+            let chol = &self.r_chol[OcpDims::block(k, nu * nu)];
+            let (head, tail) = self.dy.split_at_mut(xk.end);
+            let dx = &head[xk.start..];
+            let du = &mut tail[..nu];
+            du.copy_from_slice(&self.z_vec[OcpDims::block(k, nu)]);
+            for (j, xj) in dx.iter().enumerate() {
+                axpy(*xj, &y_mat[j * nu..(j + 1) * nu], du);
             }
+            backward_substitute(chol, du, nu);
+            for v in du.iter_mut() {
+                *v = -*v;
+            }
+            // Δx_{k+1} = A Δx_k + B Δu_k − r_e,{k+1}.
             let jac = &self.jacobian[OcpDims::block(k, nx * nz)];
             let zk = d.z(k);
-            let xn = d.x(k + 1);
-            for r in 0..nx {
-                let mut acc = -self.r_e[(k + 1) * nx + r];
-                for c in 0..nz {
-                    acc += jac[r + c * nx] * self.dy[zk.start + c];
-                }
-                self.dy[xn.start + r] = acc;
+            let (head, tail) = self.dy.split_at_mut(zk.end);
+            let dz = &head[zk.start..];
+            let dx_next = &mut tail[..nx];
+            for (r, v) in dx_next.iter_mut().enumerate() {
+                *v = -self.r_e[(k + 1) * nx + r];
+            }
+            for (c, zc) in dz.iter().enumerate() {
+                axpy(*zc, &jac[c * nx..(c + 1) * nx], dx_next);
             }
         }
 
@@ -538,16 +493,58 @@ fn hessian_block(d: &OcpDims, k: usize) -> std::ops::Range<usize> {
     }
 }
 
-/// `out = a b` for column-major `a` (`m × k`) and `b` (`k × n`).
-fn matmul(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize, n: usize) {
-    for j in 0..n {
-        for i in 0..m {
-            let mut acc = 0.0;
-            for r in 0..k {
-                acc += a[i + r * m] * b[r + j * k];
-            }
-            out[i + j * m] = acc;
+/// `Σ a_i b_i`.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `y += α x`.
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// `out = a b` for column-major `a` (`m × m`) and `b` (`m × n`, `n` = `b.len() / m`).
+fn mat_mul(a: &[f64], b: &[f64], out: &mut [f64], m: usize) {
+    for (bj, oj) in b.chunks_exact(m).zip(out.chunks_exact_mut(m)) {
+        oj.fill(0.0);
+        for (r, br) in bj.iter().enumerate() {
+            axpy(*br, &a[r * m..(r + 1) * m], oj);
         }
+    }
+}
+
+/// `out += aᵀ b` for column-major `a` (`m × p`) and `b` (`m × q`); `out` is `p × q`.
+fn add_at_b(a: &[f64], b: &[f64], out: &mut [f64], m: usize) {
+    let p = a.len() / m;
+    for (bj, oj) in b.chunks_exact(m).zip(out.chunks_exact_mut(p)) {
+        for (ai, o) in a.chunks_exact(m).zip(oj.iter_mut()) {
+            *o += dot(ai, bj);
+        }
+    }
+}
+
+/// Copies rows `first..first + out.len()` of column `col` of the `n × n` matrix `h`.
+fn copy_block(h: &[f64], n: usize, first: usize, col: usize, out: &mut [f64]) {
+    let start = first + col * n;
+    out.copy_from_slice(&h[start..start + out.len()]);
+}
+
+/// Solves `L x = b` in place (`L` lower triangular, column-major `n × n`).
+fn forward_substitute(l: &[f64], x: &mut [f64], n: usize) {
+    for k in 0..n {
+        let xk = x[k] / l[k + k * n];
+        x[k] = xk;
+        axpy(-xk, &l[k * n + k + 1..(k + 1) * n], &mut x[k + 1..n]);
+    }
+}
+
+/// Solves `Lᵀ x = b` in place.
+fn backward_substitute(l: &[f64], x: &mut [f64], n: usize) {
+    for i in (0..n).rev() {
+        let s = x[i] - dot(&l[i * n + i + 1..(i + 1) * n], &x[i + 1..n]);
+        x[i] = s / l[i + i * n];
     }
 }
 
@@ -573,24 +570,6 @@ fn cholesky(a: &mut [f64], n: usize) -> bool {
         }
     }
     true
-}
-
-/// Solves `L Lᵀ x = b` in place with the factor of [`cholesky`].
-fn cholesky_solve(l: &[f64], b: &mut [f64], n: usize) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i + k * n] * b[k];
-        }
-        b[i] = s / l[i + i * n];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k + i * n] * b[k];
-        }
-        b[i] = s / l[i + i * n];
-    }
 }
 
 impl QpSolver for RiccatiQp {
@@ -711,9 +690,8 @@ impl QpSolver for RiccatiQp {
             p_mat: vec![0.0; (d.horizon + 1) * nx * nx],
             p_vec: vec![0.0; (d.horizon + 1) * nx],
             r_chol: vec![0.0; d.horizon * nu * nu],
-            s_bar: vec![0.0; d.horizon * nu * nx],
-            k_mat: vec![0.0; d.horizon * nu * nx],
-            k_vec: vec![0.0; d.horizon * nu],
+            y_mat: vec![0.0; d.horizon * nu * nx],
+            z_vec: vec![0.0; d.horizon * nu],
             scratch_pa: vec![0.0; nx * nx],
             scratch_pb: vec![0.0; nx * nu],
             scratch_x: vec![0.0; nx],
@@ -782,13 +760,8 @@ impl RiccatiQp {
     fn interior_point(&mut self, deadline: Option<Instant>, iterations: &mut u32) -> QpStatus {
         let m = self.rows.len();
         let mf = m as f64;
-        // Start: y = 0, π = 0, λ = 1, and slacks that satisfy the rows already satisfied
-        // at y = 0 (s = d where d ≥ 1), 1 otherwise.
-        self.y.fill(0.0);
-        self.pi.fill(0.0);
-        self.lambda.fill(1.0);
-        for (s, d) in self.s.iter_mut().zip(&self.rhs) {
-            *s = d.max(1.0);
+        if !self.initial_point() {
+            return QpStatus::Failed;
         }
         let tol = &self.settings;
         let (tol_feas, tol_gap, fraction) = (tol.tol_feas, tol.tol_gap, tol.step_fraction);
@@ -867,6 +840,50 @@ impl RiccatiQp {
             }
         }
         QpStatus::Failed
+    }
+
+    /// The starting point of CVXOPT's `coneqp`: `y` minimises `½yᵀHy + gᵀy + ½‖Cy − d‖²`
+    /// subject to `E y = r` (one Newton solve with unit weights), the slacks and
+    /// multipliers are `s = d − Cy` and `λ = Cy − d`, each shifted into the positive
+    /// orthant (by `1 − min` when its minimum is not positive). Compared with the trivial
+    /// start `y = 0, λ = 1, s = max(d, 1)` this saves about a fifth of the iterations on
+    /// the path-following benchmark and costs a tenth on the holonomic one (measured by
+    /// iteration counts along the benchmark closed loops). Returns `false` if the solve
+    /// fails.
+    fn initial_point(&mut self) -> bool {
+        self.y.fill(0.0);
+        self.pi.fill(0.0);
+        self.lambda.fill(1.0);
+        self.s.fill(1.0);
+        // With y = 0, λ = s = 1 and r_c = 2 the Newton system's gradient is g − Cᵀd.
+        self.residuals();
+        self.r_c.fill(2.0);
+        if !self.newton(true) {
+            return false;
+        }
+        self.y.copy_from_slice(&self.dy);
+        self.pi.copy_from_slice(&self.dpi);
+        let mut cy = std::mem::take(&mut self.ds);
+        self.c_times(&self.y, &mut cy);
+        for ((s, l), (c, d)) in self
+            .s
+            .iter_mut()
+            .zip(&mut self.lambda)
+            .zip(cy.iter().zip(&self.rhs))
+        {
+            *s = d - c;
+            *l = c - d;
+        }
+        self.ds = cy;
+        for v in [&mut self.s, &mut self.lambda] {
+            let min = v.iter().fold(f64::INFINITY, |m, x| m.min(*x));
+            if min <= 0.0 {
+                for x in v.iter_mut() {
+                    *x += 1.0 - min;
+                }
+            }
+        }
+        true
     }
 
     /// Farkas test on the current (diverging) multipliers: `(π, λ)/‖λ‖` nearly satisfies
