@@ -9,6 +9,56 @@
 //!       ──> solve(x̂) / prepare() + feedback(x̂) ──> Solution (status, V_N, x, u, λ, stats)
 //!       ──> closed_loop::simulate (records V_N and ℓ per step for the stability monitor)
 //! ```
+//!
+//! Two QP backends implement [`QpSolver`]: [`ClarabelQp`] (the default of [`Sqp::new`]; a
+//! general sparse interior-point solver with infeasibility certificates) and
+//! [`RiccatiQp`] (an interior-point method that solves its Newton systems by a Riccati
+//! recursion over the stages; several times faster on small-state problems and
+//! allocation-free), chosen by the solver's type:
+//!
+//! ```
+//! # use nmpc_runtime::*;
+//! # struct Integrator;
+//! # impl Model for Integrator {
+//! #     const NAME: &'static str = "integrator";
+//! #     const NX: usize = 1;
+//! #     const NU: usize = 1;
+//! #     const NP: usize = 0;
+//! #     const NG: usize = 0;
+//! #     const NGT: usize = 0;
+//! #     const TIME_DOMAIN: TimeDomain = TimeDomain::Discrete;
+//! #     fn dynamics(&self, x: &[f64], u: &[f64], _: &[f64], _: f64, out: &mut [f64]) {
+//! #         out[0] = x[0] + u[0];
+//! #     }
+//! #     fn dynamics_jacobian(&self, _: &[f64], _: &[f64], _: &[f64], _: f64, out: &mut [f64]) {
+//! #         out.copy_from_slice(&[1.0, 1.0]);
+//! #     }
+//! #     fn stage_cost(&self, x: &[f64], u: &[f64], _: &[f64], _: f64) -> f64 {
+//! #         x[0] * x[0] + u[0] * u[0]
+//! #     }
+//! #     fn stage_cost_gradient(&self, x: &[f64], u: &[f64], _: &[f64], _: f64, out: &mut [f64]) {
+//! #         out.copy_from_slice(&[2.0 * x[0], 2.0 * u[0]]);
+//! #     }
+//! #     fn lagrangian_hessian(&self, _: &[f64], _: &[f64], _: &[f64], _: f64, s: f64,
+//! #                           _: &[f64], _: &[f64], out: &mut [f64]) {
+//! #         out.copy_from_slice(&[2.0 * s, 0.0, 0.0, 2.0 * s]);
+//! #     }
+//! # }
+//! // x⁺ = x + u, ℓ = x² + u², |u| ≤ 0.5, over 10 intervals.
+//! let ocp = Ocp::new(Integrator, 10)?.control_bounds(&[-0.5], &[0.5])?;
+//! let mut sqp = Sqp::<_, RiccatiQp>::with_qp_settings(
+//!     ocp,
+//!     SqpSettings::default(),
+//!     RiccatiSettings::default(),
+//! )?;
+//! // Ten closed-loop steps from x = 3 with the model as plant.
+//! let options = Simulation { max_steps: 10, stop_on_failure: true };
+//! let record = simulate(&mut sqp, &[3.0], &options, |_, x| x[0].abs() < 1e-3)?;
+//! assert!(record.status.iter().all(|s| s.is_solved()));
+//! assert!((record.u(0)[0] + 0.5).abs() < 1e-8); // the bound is active at first
+//! assert!(record.value_function.windows(2).all(|v| v[1] < v[0]));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![warn(missing_docs)]
 
 pub mod certificates;

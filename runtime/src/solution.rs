@@ -205,9 +205,10 @@ pub struct Solution<'a> {
     pub iterations: usize,
     /// Interior-point (or other backend) iterations summed over the QPs.
     pub qp_iterations: u32,
-    /// KKT residuals at the returned iterate; for a real-time iteration, at the
-    /// linearisation point of its QP (the shifted previous iterate, with `x_0` replaced
-    /// by nothing: the initial-value row is not counted).
+    /// KKT residuals at the returned iterate. For a real-time iteration they are those
+    /// of the linearisation point its QP was built at (the shifted previous iterate),
+    /// without the initial-value row, which is unknown at preparation time: they measure
+    /// how far the controller is from the optimal trajectory, one sample late.
     pub residuals: KktResiduals,
     /// Time split.
     pub timing: Timing,

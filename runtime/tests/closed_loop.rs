@@ -97,18 +97,34 @@ fn warm_started_closed_loop_converges_and_saves_iterations() {
     }
 }
 
-#[test]
-fn real_time_iteration_closed_loop_converges() {
-    real_time_iterations::<ClarabelQp>();
-    real_time_iterations::<RiccatiQp>();
+const RTI_START: [f64; 3] = [1.5, -1.0, 2.5];
+const RTI_OPTIONS: Simulation = Simulation {
+    max_steps: 200,
+    stop_on_failure: true,
+};
+
+fn closed_loop_cost(r: &nmpc_runtime::ClosedLoopRecord) -> f64 {
+    r.stage_cost.iter().sum()
 }
 
-fn real_time_iterations<Q: QpSolver>() {
-    let x0 = [1.5, -1.0, 2.5];
-    let options = Simulation {
-        max_steps: 200,
-        stop_on_failure: true,
-    };
+#[test]
+fn real_time_iteration_closed_loop_converges() {
+    // The reference: the fully converged controller's closed-loop cost.
+    let mut full = Sqp::<_, RiccatiQp>::with_qp_settings(
+        holonomic(10, 0.1, 0.05),
+        SqpSettings::default(),
+        Default::default(),
+    )
+    .unwrap();
+    let opt = simulate(&mut full, &RTI_START, &RTI_OPTIONS, arrived).unwrap();
+    assert_eq!(opt.stop, StopReason::Criterion);
+    let optimal = closed_loop_cost(&opt);
+    real_time_iterations::<ClarabelQp>(optimal);
+    real_time_iterations::<RiccatiQp>(optimal);
+}
+
+fn real_time_iterations<Q: QpSolver>(optimal: f64) {
+    let (x0, options) = (RTI_START, RTI_OPTIONS);
     let mut rti = Sqp::<_, Q>::with_qp_settings(
         holonomic(10, 0.1, 0.05),
         settings(WarmStart::ShiftPropagate, SqpMode::RealTimeIteration),
@@ -131,13 +147,10 @@ fn real_time_iterations<Q: QpSolver>() {
 
     // The real-time iterations track the optimal closed loop: the accumulated cost is
     // within a few percent of the fully converged controller's.
-    let mut full = Sqp::new(holonomic(10, 0.1, 0.05), SqpSettings::default()).unwrap();
-    let opt = simulate(&mut full, &x0, &options, arrived).unwrap();
-    let cost = |r: &nmpc_runtime::ClosedLoopRecord| r.stage_cost.iter().sum::<f64>();
-    let (c_rti, c_opt) = (cost(&rec), cost(&opt));
+    let c_rti = closed_loop_cost(&rec);
     assert!(
-        c_rti < 1.05 * c_opt,
-        "RTI closed-loop cost {c_rti}, optimal {c_opt}"
+        c_rti < 1.05 * optimal,
+        "RTI closed-loop cost {c_rti}, optimal {optimal}"
     );
 }
 

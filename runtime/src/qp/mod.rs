@@ -25,8 +25,8 @@
 //! multiplier `ν_i`: positive when the upper side is active (`b_i` = upper bound),
 //! negative when the lower side is. Stationarity then reads `HΔ + g + Eᵀλ + Σ_i ν_i a_i = 0`.
 
-mod clarabel;
-mod riccati;
+pub mod clarabel;
+pub mod riccati;
 
 use std::time::Instant;
 
