@@ -147,6 +147,7 @@ pub struct RiccatiQp {
     scratch_pb: Vec<f64>,
     scratch_x: Vec<f64>,
     w: Vec<f64>,
+    inv_s: Vec<f64>,
     scale_gradient: f64,
     scale_residual: f64,
     scale_rhs: f64,
@@ -251,37 +252,49 @@ impl RiccatiQp {
     fn newton(&mut self, factorize: bool) -> bool {
         let d = self.d;
         let (nx, nu, nz) = (d.nx, d.nu, d.nz());
-        // q̃ = r_d + Cᵀ((λ∘r_i − r_c)/s).
+        // q̃ = r_d + Cᵀ((λ∘r_i − r_c)/s); `inv_s = 1/s` is computed once per iteration.
         let m = self.rows.len();
+        if factorize {
+            for (inv, s) in self.inv_s.iter_mut().zip(&self.s) {
+                *inv = 1.0 / s;
+            }
+        }
         for i in 0..m {
-            self.w[i] = (self.lambda[i] * self.r_i[i] - self.r_c[i]) / self.s[i];
+            self.w[i] = (self.lambda[i] * self.r_i[i] - self.r_c[i]) * self.inv_s[i];
         }
         self.q_tilde.copy_from_slice(&self.r_d);
         let mut q = std::mem::take(&mut self.q_tilde);
         self.add_c_transpose(&self.w, &mut q);
         self.q_tilde = q;
         if factorize {
-            // H̃ = H + Cᵀ diag(λ/s) C.
+            // H̃ = H + Cᵀ diag(λ/s) C: the rank-one terms of general rows are added to
+            // the upper triangle and mirrored once per stage.
             self.h_tilde.copy_from_slice(&self.hessian);
             for (k, st) in self.stages.iter().enumerate() {
                 let n = st.n;
                 let hb = hessian_block(&d, k);
                 let h = &mut self.h_tilde[hb];
+                let mut general = false;
                 for (i, row) in self.rows[st.rows.0..st.rows.1].iter().enumerate() {
-                    let wi = self.lambda[st.rows.0 + i] / self.s[st.rows.0 + i];
+                    let wi = self.lambda[st.rows.0 + i] * self.inv_s[st.rows.0 + i];
                     match row.coefficients {
                         Coefficients::Unit(v) => h[v + v * n] += wi,
                         Coefficients::General { offset, .. } => {
+                            general = true;
                             let c = &st.coefficients[offset..offset + n];
-                            for j in 0..n {
-                                let cj = wi * c[j];
-                                if cj == 0.0 {
-                                    continue;
-                                }
-                                for (i2, ci) in c.iter().enumerate() {
-                                    h[i2 + j * n] += ci * cj;
+                            for (j, cj) in c.iter().enumerate() {
+                                let cj = wi * cj;
+                                if cj != 0.0 {
+                                    axpy(cj, &c[..=j], &mut h[j * n..j * n + j + 1]);
                                 }
                             }
+                        }
+                    }
+                }
+                if general {
+                    for j in 0..n {
+                        for i in j + 1..n {
+                            h[i + j * n] = h[j + i * n];
                         }
                     }
                 }
@@ -410,7 +423,7 @@ impl RiccatiQp {
         self.c_times(&self.dy, &mut ds);
         for i in 0..m {
             ds[i] = -self.r_i[i] - ds[i];
-            self.dlambda[i] = (-self.r_c[i] - self.lambda[i] * ds[i]) / self.s[i];
+            self.dlambda[i] = (-self.r_c[i] - self.lambda[i] * ds[i]) * self.inv_s[i];
         }
         self.ds = ds;
         true
@@ -696,6 +709,7 @@ impl QpSolver for RiccatiQp {
             scratch_pb: vec![0.0; nx * nu],
             scratch_x: vec![0.0; nx],
             w: vec![0.0; m],
+            inv_s: vec![0.0; m],
             scale_gradient: 1.0,
             scale_residual: 1.0,
             scale_rhs: 1.0,
