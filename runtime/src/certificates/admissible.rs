@@ -41,12 +41,19 @@
 //! [`AxisLimits::stopping_position`] and its gradient.
 //!
 //! *Sampled constraints.* An OCP checks A only at the sample instants. Under a control held
-//! constant over a step of length h from a state in A, the position between samples
-//! exceeds x̄ by at most āh²/2 ([`AxisLimits::intersample_overshoot`]): if v changes sign
-//! within the step (v > 0 and u < 0, say), v ≤ |u|h and the peak x + v²/(2|u|) exceeds
-//! s(x, v) ≤ x̄ by at most v²/(2|u|) ≤ |u|h²/2; otherwise x is monotone over the step.
-//! Imposing A with x̄ − āh²/2 in place of x̄ therefore keeps the continuous trajectory in
-//! |x| ≤ x̄. Velocities are linear over a step and need no margin.
+//! constant over a step of length h between two samples in A, the position between them
+//! exceeds x̄ by at most āh²σ⁵/2 ≈ 0.0451·āh², σ = (√5 − 1)/2
+//! ([`AxisLimits::intersample_overshoot`]). If v does not change sign within the step, x is
+//! monotone and its extremes are the samples. If it does, say v > 0 and u = −w with
+//! w ∈ (0, ā], at t_c = v/w ∈ (0, h), the peak x + v²/(2w) exceeds x̄ by at most
+//! v²/(2w) − v²/(2ā) = (w t_c²/2)(1 − w/ā), because s(x, v) = x + v²/(2ā) ≤ x̄; and by at
+//! most w(h − t_c)²/2, because the motion reverses and the end sample, peak − w(h − t_c)²/2,
+//! is ≤ x̄. With ρ = 1 − w/ā the smaller bound is largest at t_c = h/(1 + √ρ), where it is
+//! (ā h²/2)·σ²(1 − σ)/(1 + σ) with σ = √ρ; that is maximal at σ² + σ = 1, i.e.
+//! σ = (√5 − 1)/2, and equals āh²σ⁵/2. The bound is attained from the barrier point with
+//! v = āhσ² under u = −āσ (the end sample then lies exactly on x = x̄). Imposing A with
+//! x̄ − āh²σ⁵/2 in place of x̄ therefore keeps the continuous trajectory in |x| ≤ x̄.
+//! Velocities are linear over a step and need no margin.
 //!
 //! # The planar model (4.6)
 //! With the orientation fixed, (4.6) is two independent double integrators (x₁, x₄) and
@@ -154,11 +161,12 @@ impl AxisLimits {
         }
     }
 
-    /// The bound āh²/2 on how far the position can leave [−x̄, x̄] between two samples h
-    /// apart when the state is in A at the first sample and the control is held constant
-    /// (see the module docs).
+    /// The tight bound āh²σ⁵/2 (σ = (√5 − 1)/2, so about 0.0451·āh²) on how far the
+    /// position can leave [−x̄, x̄] between two samples h apart when both samples are in A
+    /// and the control is held constant over the step (see the module docs).
     pub fn intersample_overshoot(&self, h: f64) -> f64 {
-        0.5 * self.acceleration * h * h
+        let sigma = 0.5 * (5f64.sqrt() - 1.0);
+        0.5 * self.acceleration * h * h * sigma.powi(5)
     }
 
     /// `n` ≥ 2 points on each branch of the barrier [∂A]₋: the upper branch

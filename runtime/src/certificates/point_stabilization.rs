@@ -18,9 +18,10 @@
 //! the least stabilising maneuver length is ⌊λ/τ² + 1/2⌋ + 1
 //! ([`PointStabilization::min_stabilizing_k_m`]). The two differ by one whenever
 //! λ/τ² + 1/2 is not an integer: for λ = 0.05, τ = 0.025, k_m* = ⌈80.5⌉ = 81 and k_m = 81
-//! already gives α_2 = 1 − (80/6561)² > 0 (the thesis' text reads 81 as the required
-//! length, which is the exact threshold). When λ/τ² + 1/2 is an integer n, k_m = n gives
-//! γ_2 = 2 and α_2 = 0 exactly: not stabilising (ties are decided against stability).
+//! already gives γ_2 = 13121/6561 < 2 and α_2 = 13121/43046721 > 0 (§3.5.1 reads 81 as
+//! the required length, which is the exact threshold). When λ/τ² + 1/2 is an integer n,
+//! k_m = n gives γ_2 = 2 and α_2 = 0 exactly: not stabilising (ties are decided against
+//! stability).
 //!
 //! # Maneuver time (3.8)
 //! The maneuver must also respect the wheel-speed constraint (3.1) ‖Hu‖_∞ ≤ r·ū_w. In
@@ -32,6 +33,10 @@
 //! range of π always contains), the line search has the closed form
 //! t̄_m = (√(2(x̄_1² + x̄_2²)) + π(a+b)) / (r ū_w), which for x̄_1 = x̄_2 is the thesis'
 //! special case (x̄_1 + x̄_2 + π(a+b)) / (r ū_w). The bound holds for every x_0 ∈ X.
+//!
+//! The inverse printed in (3.9) is the transpose of R_e⁻¹ (see
+//! [`discrete_maneuver_controls`]); this does not affect any figure, since the cost bound
+//! and the wheel-speed bound only use rotation-invariant norms.
 //!
 //! The discrete controls (3.9) are slightly larger than their continuous limit: the planar
 //! part is divided by sinc(x_{0,3}/(2k_m)) < 1. [`discrete_wheel_speed_bound`] gives a
@@ -480,6 +485,11 @@ pub fn maneuver_steps(t: f64, tau: f64) -> Result<u64, CertificateError> {
 /// The planar block of R_e (2.48) is τ·sinc(τu_3/2)·R(x_3 + τu_3/2), so its inverse is
 /// R(x_3 + τu_3/2)ᵀ / (τ sinc(τu_3/2)); this form is finite at u_3 = 0, where the printed
 /// inverse of (3.9) is 0/0.
+///
+/// The matrix printed as R_e⁻¹ in (3.9) (and (5.17)) is the *transpose* of this inverse:
+/// its off-diagonal signs are flipped, so it rotates the displacement by +φ instead of −φ.
+/// That leaves ‖(u_1, u_2)‖ and hence the cost estimate (3.10) unchanged, but the printed
+/// controls do not move the robot along the straight line. We use the true inverse.
 pub fn discrete_maneuver_controls(
     x0: [f64; 3],
     k_m: u64,
