@@ -155,7 +155,9 @@ fn derived_reading_bounds_the_maneuver_cost_and_the_printed_one_does_not() {
     ] {
         let derived = growth_rate(&times, lambda, Part1Reading::Derived).unwrap();
         let printed = growth_rate(&times, lambda, Part1Reading::AsPrinted).unwrap();
+        let proof = growth_rate(&times, lambda, Part1Reading::ProofInequality).unwrap();
         let mut printed_violation: f64 = 0.0;
+        let mut proof_violation: f64 = 0.0;
         for k in 0..72 {
             let a = std::f64::consts::TAU * k as f64 / 72.0;
             let (x0, v0) = (a.cos(), a.sin());
@@ -168,6 +170,7 @@ fn derived_reading_bounds_the_maneuver_cost_and_the_printed_one_does_not() {
                     derived.eval(t)
                 );
                 printed_violation = printed_violation.max(r - printed.eval(t));
+                proof_violation = proof_violation.max(r - proof.eval(t));
             }
         }
         // The end of the maneuver is the origin: the cost ratio is 0 there.
@@ -177,6 +180,11 @@ fn derived_reading_bounds_the_maneuver_cost_and_the_printed_one_does_not() {
             assert!(
                 printed_violation > 0.2,
                 "printed (4.16) violated by {printed_violation}"
+            );
+            // The proof's inequality has the same first bracket and fails the same way.
+            assert!(
+                proof_violation > 0.2,
+                "proof inequality violated by {proof_violation}"
             );
         }
     }

@@ -186,6 +186,9 @@ fn sinusoid_maneuver_lengths_under_each_reading() {
     assert_eq!(diameter.k_m_rotation, 8);
     assert!((diameter.v_bar - 0.4).abs() < 1e-12);
     assert_eq!(diameter.k_n, 188);
+    let figs = diameter.figures();
+    let k_m = figs.iter().find(|f| f.key == "k_m").unwrap();
+    assert_eq!(k_m.value.as_f64(), Some(27.0));
     // As printed, max over θ and x ∈ X: the corner (2, 2) and p(−15) = (−15, 10 sin(−7.5)),
     // √(17² + (2 − 10 sin(−7.5))²) = 20.457, so k_m = ⌈51.14⌉ = 52.
     let printed = maneuver_lengths(&path, &printed_x, u, 0.2, DMaxReading::AsPrinted).unwrap();

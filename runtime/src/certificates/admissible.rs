@@ -66,22 +66,22 @@ use super::CertificateError;
 /// The limits of one double-integrator axis: |x| ≤ x̄, |v| ≤ v̄, |u| ≤ ā.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AxisLimits {
-    /// x̄ > 0 [m].
+    /// x̄ > 0 (m).
     pub position: f64,
-    /// v̄ > 0 [m/s].
+    /// v̄ > 0 (m/s).
     pub velocity: f64,
-    /// ā > 0 [m/s²].
+    /// ā > 0 (m/s²).
     pub acceleration: f64,
 }
 
 /// Slacks of the three constraints that define A (positive inside).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AxisMargin {
-    /// x̄ − |x| [m].
+    /// x̄ − |x| (m).
     pub position: f64,
-    /// v̄ − |v| [m/s].
+    /// v̄ − |v| (m/s).
     pub velocity: f64,
-    /// x̄ − |x + v|v|/(2ā)| [m]: how far the braking stop lies from the nearer wall.
+    /// x̄ − |x + v|v|/(2ā)| (m): how far the braking stop lies from the nearer wall.
     pub braking: f64,
 }
 
@@ -187,7 +187,7 @@ impl AxisLimits {
         out
     }
 
-    /// The signed Euclidean distance from (x, v) to ∂A in the (x [m], v [m/s]) plane:
+    /// The signed Euclidean distance from (x, v) to ∂A in the (x (m), v (m/s)) plane:
     /// positive inside A, negative outside, zero on the boundary. (Mixing units is the
     /// caller's choice of scale; rescale v before calling to weigh it differently.)
     ///

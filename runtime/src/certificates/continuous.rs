@@ -37,9 +37,11 @@
 //!   D = 1 − t/t_k − ψt/2, F = −(ψ + 2/t_k)/2, and (a+b)² ≤ 2(a²+b²) gives
 //!   2·max{A² + C² + λE², B² + D² + λF²} times ℓ* = q_i(x_{0,i}² + x_{0,i+3}²).
 //!
-//! Only the derived reading is a valid bound: the printed Part I is below the maneuver's
-//! actual cost ratio at some states (e.g. t = 1.28 s for t_k = 2, t_m = 0.5, t_n = 1;
-//! see the tests). Parts II and III agree with their proofs as printed.
+//! Only the derived reading is a valid bound: the printed Part I (and the proof's
+//! inequality, which shares its first bracket) is below the maneuver's actual cost ratio
+//! ℓ/ℓ* at some states, e.g. 0.90 against 1.13 at t = 1.28 s for t_k = 2, t_m = 0.5,
+//! t_n = 1, λ = 0.01 (see the tests, which simulate the maneuver). Parts II and III agree
+//! with their proofs as printed.
 //!
 //! # Maneuver times (4.15)
 //! As printed, (4.15) mixes signs (t_k = max (x_max − x_{0,i+3})/ū is negative for some
@@ -363,11 +365,11 @@ impl GrowthBound {
 /// for t_m, braking for t_n.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ManeuverTimes {
-    /// t_k > 0 [s].
+    /// t_k > 0 (s).
     pub t_k: f64,
-    /// t_m ≥ 0 [s].
+    /// t_m ≥ 0 (s).
     pub t_m: f64,
-    /// t_n > 0 [s].
+    /// t_n > 0 (s).
     pub t_n: f64,
 }
 

@@ -477,7 +477,7 @@ pub fn d_max_printed(
 }
 
 /// max_{x∈X} min_θ ‖x − p_{1,2}(θ)‖, the largest distance from a state to its nearest path
-/// point (what the first maneuver part must cover), to within `tolerance` [m].
+/// point (what the first maneuver part must cover), to within `tolerance` (m).
 ///
 /// The path is replaced by `path_samples` points; every path point is within Lh_θ/2 of a
 /// sample (L = `planar_speed_bound`), so the sampled distance overestimates the true one
@@ -721,6 +721,43 @@ pub struct ManeuverLengths {
     pub v_bar: f64,
     /// k_n.
     pub k_n: u64,
+}
+
+impl ManeuverLengths {
+    /// The lengths as figures.
+    pub fn figures(&self) -> Vec<Figure> {
+        vec![
+            Figure::new(
+                "d_max",
+                "largest distance to cover in the first maneuver part (bracket midpoint ± half width)",
+                "(5.15)",
+                FigureValue::RealWithError {
+                    value: 0.5 * (self.d_max.lower + self.d_max.upper),
+                    error: 0.5 * (self.d_max.upper - self.d_max.lower),
+                },
+            ),
+            Figure::new(
+                "k_m_translation",
+                "⌈d_max/(τ min{ū_1, ū_2})⌉ (upper end of the d_max bracket)",
+                "(5.15)",
+                FigureValue::Integer(self.k_m_translation),
+            ),
+            Figure::new(
+                "k_m_rotation",
+                "⌈π/(τ ū_3)⌉",
+                "(5.15)",
+                FigureValue::Integer(self.k_m_rotation),
+            ),
+            Figure::new("k_m", "max{k_m,tran, k_m,rot}", "(5.15)", FigureValue::Integer(self.k_m)),
+            Figure::new(
+                "v_bar",
+                "largest admissible path speed",
+                "(5.6)",
+                FigureValue::Real(self.v_bar),
+            ),
+            Figure::new("k_n", "⌈|θ̄|/(τ v̄)⌉", "(5.15)", FigureValue::Integer(self.k_n)),
+        ]
+    }
 }
 
 /// k_m, k_n of (5.15) for a path, state rectangle X, control bounds U = [−ū, ū] and τ,

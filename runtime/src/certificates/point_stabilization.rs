@@ -267,13 +267,13 @@ pub fn check_weights(
 /// H = [[1, −1, −(a+b)], [1, 1, a+b], [1, −1, a+b], [1, 1, −(a+b)]].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MecanumRobot {
-    /// Wheel radius r [m].
+    /// Wheel radius r (m).
     pub wheel_radius: f64,
-    /// Wheel-speed limit ū_w [rad/s].
+    /// Wheel-speed limit ū_w (rad/s).
     pub max_wheel_speed: f64,
-    /// Half the wheel base length a [m].
+    /// Half the wheel base length a (m).
     pub half_length: f64,
-    /// Half the wheel base width b [m].
+    /// Half the wheel base width b (m).
     pub half_width: f64,
 }
 
@@ -323,9 +323,9 @@ impl MecanumRobot {
 /// The position bounds of X = [−x̄_1, x̄_1] × [−x̄_2, x̄_2] × [−π, π] (§3.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PositionBox {
-    /// x̄_1 > 0 [m].
+    /// x̄_1 > 0 (m).
     pub x1_bar: f64,
-    /// x̄_2 > 0 [m].
+    /// x̄_2 > 0 (m).
     pub x2_bar: f64,
 }
 
@@ -346,7 +346,7 @@ impl PositionBox {
 /// The result of the line search (3.8).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ManeuverTime {
-    /// t̄_m [s].
+    /// t̄_m (s).
     pub t_bar_m: f64,
     /// The orientation x_3 ∈ [0, π] where the maximum was found.
     pub argmax_x3: f64,
@@ -520,7 +520,7 @@ pub fn discrete_maneuver_controls(
         .collect())
 }
 
-/// max_j ‖H u(j)‖_∞ / r [rad/s] over the discrete maneuver controls (3.9) from `x0`.
+/// max_j ‖H u(j)‖_∞ / r (rad/s) over the discrete maneuver controls (3.9) from `x0`.
 pub fn discrete_maneuver_peak_wheel_speed(
     robot: &MecanumRobot,
     x0: [f64; 3],

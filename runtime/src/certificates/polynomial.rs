@@ -181,7 +181,7 @@ impl Polynomial {
         Some(0.5 * (lo + hi))
     }
 
-    /// min_{t∈[a,b]} p(t), from the endpoints and the critical points inside.
+    /// The minimum of p over [a, b], from the endpoints and the critical points inside.
     pub fn min_on(&self, a: f64, b: f64) -> f64 {
         let mut m = self.eval(a).min(self.eval(b));
         for r in self.derivative().real_roots_in(a, b) {
@@ -190,7 +190,7 @@ impl Polynomial {
         m
     }
 
-    /// max_{t∈[a,b]} p(t), from the endpoints and the critical points inside.
+    /// The maximum of p over [a, b], from the endpoints and the critical points inside.
     pub fn max_on(&self, a: f64, b: f64) -> f64 {
         -(-self).min_on(a, b)
     }
