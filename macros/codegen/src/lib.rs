@@ -17,8 +17,10 @@
 #![warn(missing_docs)]
 
 pub mod egraph;
+pub mod front;
 pub mod ir;
 pub mod options;
+pub mod symbolic;
 
 pub use options::Options;
 
@@ -26,13 +28,58 @@ use proc_macro2::TokenStream;
 
 /// Expands `#[nmpc_model(attr)] item`: the original module with the generated `Model`
 /// added, or the module with `compile_error!`s for every problem found.
+///
+/// The module is always emitted with its kernel attributes stripped, so that its items
+/// compile as plain Rust whatever happens; on errors no `Model` is generated.
 pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
-    let _ = attr;
-    let error = syn::Error::new(
-        proc_macro2::Span::call_site(),
-        "nmpc_model: the code generation pipeline is not assembled yet",
+    let module = match syn::parse2::<syn::Item>(item.clone()) {
+        Ok(syn::Item::Mod(m)) => m,
+        Ok(other) => {
+            let error = syn::Error::new_spanned(
+                &other,
+                "#[nmpc_model] applies to a module: `pub mod name { ... }`",
+            );
+            let mut out = error.to_compile_error();
+            out.extend(item);
+            return out;
+        }
+        Err(e) => {
+            let mut out = e.to_compile_error();
+            out.extend(item);
+            return out;
+        }
+    };
+    let options = Options::parse(attr);
+    let model = front::parse_model(&module);
+    let mut stripped = module;
+    front::strip_nmpc_attributes(&mut stripped);
+    match (options, model) {
+        (Ok(options), Ok(model)) => expand_model(&options, stripped, model),
+        (options, model) => {
+            let mut errors = Vec::new();
+            errors.extend(options.err());
+            errors.extend(model.err());
+            let mut out = quote::ToTokens::into_token_stream(stripped);
+            for e in errors {
+                // One `compile_error!` per message, each at its own span.
+                out.extend(e.to_compile_error());
+            }
+            out
+        }
+    }
+}
+
+/// The success path of [`expand`]: the stripped module plus the generated code for `model`.
+///
+/// The code generation pipeline (differentiation, e-graph simplification, lowering,
+/// emission) is not assembled yet; until it is, this reports that at the module's name.
+fn expand_model(options: &Options, module: syn::ItemMod, model: ir::ModelIr) -> TokenStream {
+    let _ = (options, model);
+    let error = syn::Error::new_spanned(
+        &module.ident,
+        "nmpc_model: code generation pipeline not assembled yet",
     );
-    let mut out = error.to_compile_error();
-    out.extend(item);
+    let mut out = quote::ToTokens::into_token_stream(module);
+    out.extend(error.to_compile_error());
     out
 }
