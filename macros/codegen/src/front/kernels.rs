@@ -96,8 +96,9 @@ fn form(role: KernelRole) -> String {
 /// kernel that has the array), and evaluates `rk4_steps`.
 pub fn check<'a>(def: &ModelDef<'a>, ev: &mut Evaluator<'_, 'a>) -> Signatures {
     let mut sigs = Vec::new();
-    // The source of each accepted input type, for the agreement errors.
-    let mut input_at: Vec<Vec<At<'a>>> = Vec::new();
+    // Every input array whose type is a valid `[f64; n]`, also of kernels whose signature
+    // is otherwise wrong, for the agreement check: (role, function, arg, n, source).
+    let mut arrays: Vec<(KernelRole, FnId, Arg, usize, At<'a>)> = Vec::new();
     for k in &def.kernels {
         let f = &def.fns[k.func.0];
         let attr = k.role.attribute();
@@ -123,7 +124,6 @@ pub fn check<'a>(def: &ModelDef<'a>, ev: &mut Evaluator<'_, 'a>) -> Signatures {
         }
         let mut ok = true;
         let mut inputs = Vec::new();
-        let mut ats = Vec::new();
         for (param, &arg) in f.params.iter().zip(expected) {
             let Ok(ty) = ev.resolve_ty(&param.ty) else {
                 ok = false;
@@ -132,7 +132,7 @@ pub fn check<'a>(def: &ModelDef<'a>, ev: &mut Evaluator<'_, 'a>) -> Signatures {
             match ty.f64_array_len() {
                 Some(n) => {
                     inputs.push((arg, n));
-                    ats.push(param.ty.at);
+                    arrays.push((k.role, k.func, arg, n, param.ty.at));
                 }
                 None => {
                     if ty != Ty::Unknown {
@@ -223,31 +223,17 @@ pub fn check<'a>(def: &ModelDef<'a>, ev: &mut Evaluator<'_, 'a>) -> Signatures {
                 inputs,
                 output,
             });
-            input_at.push(ats);
         }
     }
 
     // Agreement on NX, NU, NP.
-    let reference = |arg: Arg| -> Option<(usize, usize)> {
-        let order = sigs
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.role == KernelRole::Dynamics)
-            .chain(
-                sigs.iter()
-                    .enumerate()
-                    .filter(|(_, s)| s.role != KernelRole::Dynamics),
-            );
-        for (i, s) in order {
-            if let Some(&(_, n)) = s.inputs.iter().find(|(a, _)| *a == arg) {
-                return Some((i, n));
-            }
-        }
-        None
-    };
     let mut dims = Dims::default();
     for arg in [Arg::State, Arg::Control, Arg::Param] {
-        let Some((ri, n)) = reference(arg) else {
+        let of_arg = || arrays.iter().filter(|a| a.2 == arg);
+        let reference = of_arg()
+            .find(|a| a.0 == KernelRole::Dynamics)
+            .or_else(|| of_arg().next());
+        let Some(&(ref_role, ref_func, _, n, _)) = reference else {
             continue;
         };
         match arg {
@@ -255,23 +241,21 @@ pub fn check<'a>(def: &ModelDef<'a>, ev: &mut Evaluator<'_, 'a>) -> Signatures {
             Arg::Control => dims.nu = n,
             Arg::Param => dims.np = n,
         }
-        let ref_name = def.fns[sigs[ri].func.0].name;
-        let ref_role = sigs[ri].role.attribute();
-        for (i, s) in sigs.iter().enumerate() {
-            for (j, &(a, m)) in s.inputs.iter().enumerate() {
-                if a == arg && m != n {
-                    ev.diag().error(
-                        input_at[i][j],
-                        format!(
-                            "array length mismatch: `{}` has {m} elements here, but {n} in the \
-                             #[{ref_role}] function `{ref_name}`; all kernels of a model must \
-                             agree on {} (the number of {})",
-                            arg.name(),
-                            arg.size(),
-                            arg.what()
-                        ),
-                    );
-                }
+        let ref_name = def.fns[ref_func.0].name;
+        for &(_, _, _, m, at) in of_arg() {
+            if m != n {
+                ev.diag().error(
+                    at,
+                    format!(
+                        "array length mismatch: `{}` has {m} elements here, but {n} in the \
+                         #[{}] function `{ref_name}`; all kernels of a model must agree on {} \
+                         (the number of {})",
+                        arg.name(),
+                        ref_role.attribute(),
+                        arg.size(),
+                        arg.what()
+                    ),
+                );
             }
         }
     }

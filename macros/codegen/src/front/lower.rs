@@ -35,6 +35,9 @@ struct Binding {
     slot: Slot,
     mutable: bool,
     kind: BindKind,
+    /// Bound to an expression that was already reported as erroneous (say, a closure):
+    /// uses of the name must not produce follow-up errors.
+    poisoned: bool,
 }
 
 type Scope = HashMap<String, Binding>;
@@ -146,7 +149,7 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 }
                 syn::FnArg::Typed(pt) => {
                     let ty = self.ty(&pt.ty);
-                    let pat = self.pattern(&pt.pat, BindKind::Param);
+                    let pat = self.pattern(&pt.pat, BindKind::Param, false);
                     params.push(Param { pat, ty, at: pt });
                 }
             }
@@ -296,7 +299,7 @@ impl<'m, 'a> Lowerer<'m, 'a> {
     }
 
     /// Lowers a binding pattern and brings its names into the current scope.
-    fn pattern(&mut self, p: &'a syn::Pat, kind: BindKind) -> Pat<'a> {
+    fn pattern(&mut self, p: &'a syn::Pat, kind: BindKind, poisoned: bool) -> Pat<'a> {
         match p {
             syn::Pat::Ident(pi) => {
                 if pi.by_ref.is_some() {
@@ -314,6 +317,7 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                     slot,
                     mutable: pi.mutability.is_some(),
                     kind,
+                    poisoned,
                 };
                 self.scopes
                     .last_mut()
@@ -322,7 +326,7 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 Pat::Bind(slot)
             }
             syn::Pat::Wild(_) => Pat::Wild,
-            syn::Pat::Paren(pp) => self.pattern(&pp.pat, kind),
+            syn::Pat::Paren(pp) => self.pattern(&pp.pat, kind, poisoned),
             syn::Pat::Slice(s) => {
                 let mut elems = Vec::new();
                 for e in &s.elems {
@@ -334,7 +338,7 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                         );
                         return Pat::Wild;
                     }
-                    elems.push(self.pattern(e, kind));
+                    elems.push(self.pattern(e, kind, poisoned));
                 }
                 Pat::Array(elems, p)
             }
@@ -432,7 +436,8 @@ impl<'m, 'a> Lowerer<'m, 'a> {
             }
         };
         // The initialiser is lowered first: in `let a = a + 1.0;` it sees the old `a`.
-        let pat = self.pattern(pat, BindKind::Let);
+        let poisoned = matches!(init.kind, ExprKind::Error);
+        let pat = self.pattern(pat, BindKind::Let, poisoned);
         Stmt::Let { pat, ty, init }
     }
 
@@ -900,7 +905,10 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                  with `use nmpc::sinc;`",
             );
         }
-        if single && self.lookup(&segs[0]).is_some() {
+        if let Some(b) = self.lookup(&segs[0]).filter(|_| single) {
+            if b.poisoned {
+                return ExprKind::Error;
+            }
             return self.error(
                 func,
                 format!("`{shown}` is a local variable, not a function"),
@@ -940,6 +948,9 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 }
                 ExprKind::Builtin(builtin, args)
             }
+            // A method of a value that is already an error (the rest of a chain such as
+            // `x.iter().map(..).sum()`) is not reported again.
+            None if matches!(args[0].kind, ExprKind::Error) => ExprKind::Error,
             None => {
                 let mut msg = format!(
                     "unknown method `{name}`: the model language supports {}",
@@ -969,7 +980,9 @@ impl<'m, 'a> Lowerer<'m, 'a> {
         let range = self.range(&f.expr);
         self.scopes.push(Scope::new());
         let var = match &*f.pat {
-            p @ (syn::Pat::Ident(_) | syn::Pat::Wild(_)) => self.pattern(p, BindKind::LoopVar),
+            p @ (syn::Pat::Ident(_) | syn::Pat::Wild(_)) => {
+                self.pattern(p, BindKind::LoopVar, false)
+            }
             p => {
                 self.diag.error(
                     p,

@@ -222,6 +222,25 @@ fn wrong_kernel_signatures() {
     );
     expect_one(&e, "parameter 1 is `[[f64; 2]; 1]`", "[[f64; 2]; 1]");
     expect_one(&e, "#[path_constraint] function: it returns `f64`", "f64");
+    // Sizes are compared across kernels even when a kernel's signature is otherwise wrong.
+    let e = errors(
+        "#[dynamics(discrete)]
+         pub fn f(x: [f64; 2], u: [f64; 1], _p: [f64; 0]) -> [f64; 2] { x }
+         #[stage_cost]
+         pub fn l(x: [f64; 3], u: f64, _p: [f64; 1]) -> f64 { x[0] }",
+    );
+    expect_one(
+        &e,
+        "`x` has 3 elements here, but 2 in the #[dynamics] function `f`",
+        "[f64; 3]",
+    );
+    expect_one(
+        &e,
+        "`p` has 1 elements here, but 0 in the #[dynamics] function `f`",
+        "[f64; 1]",
+    );
+    expect_one(&e, "parameter 2 is `f64`", "f64");
+    assert_eq!(e.len(), 3, "{e:#?}");
 }
 
 #[test]
@@ -289,6 +308,7 @@ fn unsupported_syntax() {
          loop { break; }
          let k = match 1 { _ => 2.0 };
          let h = |a: f64| a * 2.0;
+         let hh = h(1.0);
          let t = x.iter().sum::<f64>();
          println!(\"{}\", s);
          let pair = (1.0, 2.0);
@@ -302,10 +322,14 @@ fn unsupported_syntax() {
     expect_one(&e, "`loop` is not supported", "loop { break; }");
     expect_one(&e, "`match` is not supported", "match 1 { _ => 2.0 }");
     expect_one(&e, "closures are not supported", "|a: f64| a * 2.0");
-    expect_one(&e, "unknown method `sum`", "sum");
+    // The rest of a chain on an erroneous value is not reported again.
     expect_one(&e, "unknown method `iter`", "iter");
+    assert!(!e.iter().any(|(m, _)| m.contains("`sum`")), "{e:#?}");
     expect_one(&e, "macro invocations (`println!`)", "println!(\"{}\", s)");
     expect_one(&e, "tuples are not supported", "(1.0, 2.0)");
+    // A call of the closure's name is not a second error.
+    assert!(!e.iter().any(|(m, _)| m.contains("`h`")), "{e:#?}");
+    assert_eq!(e.len(), 7, "{e:#?}");
 }
 
 #[test]
@@ -483,4 +507,38 @@ fn nesting_limit_is_an_error_not_a_stack_overflow() {
     };
     assert!(e.to_string().contains("nests more than 20 levels"), "{e}");
     assert!(parse_model(&m).is_ok());
+}
+
+/// The tokens `crate::expand` returns, as a string.
+fn expand(attr: proc_macro2::TokenStream, item: &str) -> String {
+    crate::expand(attr, item.parse().expect("tokens")).to_string()
+}
+
+#[test]
+fn expand_reports_every_error_and_keeps_the_plain_module() {
+    let item = format!("pub mod m {{ {} }}", constraint("[x[0].foo() + x[7]]"));
+    let out = expand(proc_macro2::TokenStream::new(), &item);
+    assert_eq!(out.matches("compile_error").count(), 2, "{out}");
+    assert!(out.contains("unknown method `foo`") && out.contains("the index is 7"));
+    // The module's items are emitted without the kernel attributes, and no `Model`.
+    assert!(out.contains("pub fn g"));
+    assert!(!out.contains("path_constraint") && !out.contains("dynamics"));
+    assert!(!out.contains("struct Model"));
+}
+
+#[test]
+fn expand_rejects_other_items_and_bodiless_modules() {
+    let out = expand(proc_macro2::TokenStream::new(), "pub fn f() -> f64 { 1.0 }");
+    assert!(out.contains("#[nmpc_model] applies to a module"), "{out}");
+    assert!(out.contains("pub fn f"));
+    let out = expand(proc_macro2::TokenStream::new(), "pub mod m;");
+    assert!(out.contains("needs the model inline"), "{out}");
+}
+
+#[test]
+fn expand_reports_bad_options_together_with_model_errors() {
+    let item = "pub mod m { pub fn f() -> f64 { 1.0 } }";
+    let out = expand(quote::quote!(krate = ::x), item);
+    assert!(out.contains("unknown nmpc_model option `krate`"), "{out}");
+    assert!(out.contains("has no dynamics") && out.contains("has no stage cost"));
 }

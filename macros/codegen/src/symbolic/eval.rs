@@ -97,6 +97,44 @@ fn navigate_mut<'v>(mut v: &'v mut Value, path: &[u64]) -> Option<&'v mut Value>
     Some(v)
 }
 
+/// What a compile-time usize is used for, in error messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Role {
+    Index,
+    LoopBound,
+    LoopStep,
+    Length,
+}
+
+impl Role {
+    fn noun(self) -> &'static str {
+        match self {
+            Role::Index => "array index",
+            Role::LoopBound => "loop bound",
+            Role::LoopStep => "loop step",
+            Role::Length => "array length",
+        }
+    }
+
+    fn plural(self) -> &'static str {
+        match self {
+            Role::Index => "array indices",
+            Role::LoopBound => "loop bounds",
+            Role::LoopStep => "loop steps",
+            Role::Length => "array lengths",
+        }
+    }
+
+    fn with_article(self) -> &'static str {
+        match self {
+            Role::Index => "an array index",
+            Role::LoopBound => "a loop bound",
+            Role::LoopStep => "a loop step",
+            Role::Length => "an array length",
+        }
+    }
+}
+
 fn scalar_count(v: &Value) -> u64 {
     match v {
         Value::Array(items) => items.iter().map(scalar_count).sum::<u64>().max(1),
@@ -284,7 +322,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
 
     /// A constant expression that must be a usize (an array length); `None` after an
     /// error.
-    fn const_usize(&mut self, ce: &ConstExpr<'a>, role: &str) -> Flow<'a, Option<u64>> {
+    fn const_usize(&mut self, ce: &ConstExpr<'a>, role: Role) -> Flow<'a, Option<u64>> {
         let mut frame = Frame::new(ce.slots);
         match self.int(&mut frame, &ce.expr, role) {
             Ok(v) => Ok(v),
@@ -316,7 +354,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
             }
             TyExprKind::Array(elem, len) => {
                 let elem = self.resolve_ty(elem)?;
-                let Some(n) = self.const_usize(len, "an array length")? else {
+                let Some(n) = self.const_usize(len, Role::Length)? else {
                     return Ok(Ty::Unknown);
                 };
                 let ty = Ty::Array(Box::new(elem), n as usize);
@@ -504,7 +542,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
         let new = self.expr(frame, value)?;
         let mut path = Vec::with_capacity(place.indices.len());
         for i in &place.indices {
-            match self.int(frame, i, "an array index")? {
+            match self.int(frame, i, Role::Index)? {
                 Some(n) => path.push(n),
                 None => return Ok(()),
             }
@@ -563,12 +601,12 @@ impl<'d, 'a> Evaluator<'d, 'a> {
     }
 
     fn for_loop(&mut self, frame: &mut Frame, f: &For<'a>, at: At<'a>) -> Flow<'a, ()> {
-        let start = self.int(frame, &f.range.start, "a loop bound")?;
-        let end = self.int(frame, &f.range.end, "a loop bound")?;
+        let start = self.int(frame, &f.range.start, Role::LoopBound)?;
+        let end = self.int(frame, &f.range.end, Role::LoopBound)?;
         let mut steps = Vec::new();
         for a in &f.range.adapters {
             if let Adapter::StepBy(k) = a {
-                match self.int(frame, k, "a loop step")? {
+                match self.int(frame, k, Role::LoopStep)? {
                     Some(0) => {
                         self.error(
                             k.at,
@@ -708,7 +746,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
             }
             ExprKind::Repeat(elem, len) => {
                 let v = self.expr(frame, elem)?;
-                let Some(n) = self.const_usize(len, "an array length")? else {
+                let Some(n) = self.const_usize(len, Role::Length)? else {
                     return Ok(Value::Poison);
                 };
                 let total = scalar_count(&v).saturating_mul(n);
@@ -788,7 +826,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
         };
         let mut path = Vec::with_capacity(levels.len());
         for (i, _) in &levels {
-            match self.int(frame, i, "an array index")? {
+            match self.int(frame, i, Role::Index)? {
                 Some(n) => path.push(n),
                 None => return Ok(Value::Poison),
             }
@@ -815,7 +853,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
     /// Evaluates an expression that must be a compile-time usize (an index, a loop bound,
     /// an array length); `None` after an error. A cast `v as usize` of an f64 that depends
     /// on the model's inputs is reported as a non-constant `role`.
-    fn int(&mut self, frame: &mut Frame, e: &Expr<'a>, role: &str) -> Flow<'a, Option<u64>> {
+    fn int(&mut self, frame: &mut Frame, e: &Expr<'a>, role: Role) -> Flow<'a, Option<u64>> {
         if let ExprKind::Cast(inner, CastTy::Usize) = &e.kind {
             let v = self.expr(frame, inner)?;
             if let Value::Real(n) = v {
@@ -824,10 +862,10 @@ impl<'d, 'a> Evaluator<'d, 'a> {
                         e.at,
                         format!(
                             "non-constant {}: this value depends on the model's inputs \
-                             (x, u, p), but {}s must be compile-time constants (the model is \
+                             (x, u, p), but {} must be compile-time constants (the model is \
                              unrolled when it is compiled)",
-                            role.trim_start_matches("a ").trim_start_matches("an "),
-                            role.trim_start_matches("a ").trim_start_matches("an ")
+                            role.noun(),
+                            role.plural()
                         ),
                     );
                     return Ok(None);
@@ -840,7 +878,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
         Ok(self.as_int(v, e.at, role))
     }
 
-    fn as_int(&mut self, v: Value, at: At<'a>, role: &str) -> Option<u64> {
+    fn as_int(&mut self, v: Value, at: At<'a>, role: Role) -> Option<u64> {
         match v {
             Value::Int(n) => Some(n),
             Value::Poison => None,
@@ -848,9 +886,10 @@ impl<'d, 'a> Evaluator<'d, 'a> {
                 self.error(
                     at,
                     format!(
-                        "{role} must be a compile-time constant usize, found `f64` (indices, loop \
+                        "{} must be a compile-time constant usize, found `f64` (indices, loop \
                          bounds and lengths are usize: literals, constants, loop variables and \
-                         arithmetic on them)"
+                         arithmetic on them)",
+                        role.with_article()
                     ),
                 );
                 None
@@ -858,7 +897,11 @@ impl<'d, 'a> Evaluator<'d, 'a> {
             other => {
                 self.error(
                     at,
-                    format!("{role} must be a usize, found `{}`", other.ty()),
+                    format!(
+                        "{} must be a usize, found `{}`",
+                        role.with_article(),
+                        other.ty()
+                    ),
                 );
                 None
             }

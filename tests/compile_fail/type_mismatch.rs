@@ -1,0 +1,20 @@
+use nmpc::prelude::*;
+
+#[nmpc_model]
+pub mod m {
+    fn twice(v: f64) -> f64 {
+        2 * v
+    }
+
+    #[dynamics(discrete)]
+    pub fn f(x: [f64; 2], u: [f64; 1], _p: [f64; 0]) -> [f64; 2] {
+        [x[0] + twice(u), x[1]]
+    }
+
+    #[stage_cost]
+    pub fn l(x: [f64; 2], u: [f64; 1], _p: [f64; 0]) -> f64 {
+        x[0] * x[0] + u[0] * u[0]
+    }
+}
+
+fn main() {}
