@@ -113,6 +113,8 @@ pub enum Pat<'a> {
     Wild,
     /// `[a, b, c]`: destructures an array of exactly that length.
     Array(Vec<Pat<'a>>, At<'a>),
+    /// `(a, b)`: destructures a tuple.
+    Tuple(Vec<Pat<'a>>, At<'a>),
 }
 
 /// A type as written; array lengths are evaluated when the type is used.
@@ -133,6 +135,8 @@ pub enum TyExprKind<'a> {
     Bool,
     /// `[elem; len]`
     Array(Box<TyExpr<'a>>, Box<ConstExpr<'a>>),
+    /// `(A, B, ...)`; `()` is the unit type.
+    Tuple(Vec<TyExpr<'a>>),
     /// A `type` alias of the module.
     Alias(AliasId),
     /// A type that was already reported as unsupported.
@@ -416,6 +420,10 @@ pub enum ExprKind<'a> {
     Array(Vec<Expr<'a>>),
     /// `[a; n]`
     Repeat(Box<Expr<'a>>, Box<ConstExpr<'a>>),
+    /// `(a, b, ...)`; `()` is the unit value.
+    Tuple(Vec<Expr<'a>>),
+    /// `t.0`
+    Field(Box<Expr<'a>>, usize),
     /// A call of a module function (inlined).
     Call(FnId, Vec<Expr<'a>>),
     /// A call of a builtin; for methods the receiver is the first argument.

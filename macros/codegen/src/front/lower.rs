@@ -42,6 +42,10 @@ struct Binding {
 
 type Scope = HashMap<String, Binding>;
 
+/// The types of the language, for error messages.
+const TYPES: &str = "the model language has the types f64, usize, bool, arrays `[T; N]`, \
+tuples `(A, B)` and `type` aliases of them defined in the module";
+
 /// Lowers the bodies of one module; see the [module documentation](self).
 pub struct Lowerer<'m, 'a> {
     names: &'m ModuleNames,
@@ -205,11 +209,7 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 if !simple {
                     self.diag.error(
                         t,
-                        format!(
-                            "unsupported type `{}`: the model language has f64, usize, bool, \
-                             arrays `[T; N]` and `type` aliases of them",
-                            quote::quote!(#t)
-                        ),
+                        format!("unsupported type `{}`: {TYPES}", quote::quote!(#t)),
                     );
                     TyExprKind::Error
                 } else {
@@ -238,14 +238,8 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                         _ => match self.names.aliases.get(&name) {
                             Some(&id) => TyExprKind::Alias(id),
                             None => {
-                                self.diag.error(
-                                    t,
-                                    format!(
-                                        "unknown type `{name}`: the model language has f64, \
-                                         usize, bool, arrays `[T; N]` and `type` aliases of \
-                                         them defined in the module"
-                                    ),
-                                );
+                                self.diag
+                                    .error(t, format!("unknown type `{name}`: {TYPES}"));
                                 TyExprKind::Error
                             }
                         },
@@ -281,17 +275,11 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 );
                 TyExprKind::Error
             }
-            syn::Type::Tuple(_) => {
-                self.diag
-                    .error(t, "tuples are not supported in an nmpc model: use an array");
-                TyExprKind::Error
+            syn::Type::Tuple(tt) => {
+                TyExprKind::Tuple(tt.elems.iter().map(|e| self.ty(e)).collect())
             }
             _ => {
-                self.diag.error(
-                    t,
-                    "unsupported type: the model language has f64, usize, bool, arrays `[T; N]` \
-                     and `type` aliases of them",
-                );
+                self.diag.error(t, format!("unsupported type: {TYPES}"));
                 TyExprKind::Error
             }
         };
@@ -342,13 +330,20 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 }
                 Pat::Array(elems, p)
             }
-            syn::Pat::Tuple(_) => {
-                self.diag.error(
-                    p,
-                    "tuple patterns are not supported: the model language has no tuples; \
-                     destructure an array with `[a, b]`",
-                );
-                Pat::Wild
+            syn::Pat::Tuple(t) => {
+                let mut elems = Vec::new();
+                for e in &t.elems {
+                    if let syn::Pat::Rest(_) = e {
+                        self.diag.error(
+                            e,
+                            "`..` in tuple patterns is not supported: name every element \
+                             (`(a, _)`)",
+                        );
+                        return Pat::Wild;
+                    }
+                    elems.push(self.pattern(e, kind, poisoned));
+                }
+                Pat::Tuple(elems, p)
             }
             _ => {
                 self.diag.error(
@@ -588,14 +583,18 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 e,
                 "ranges are only supported as the iterable of a `for` loop (`for i in 0..N`)",
             ),
-            E::Tuple(_) => self.error(
-                e,
-                "tuples are not supported in an nmpc model: return several values as an array",
-            ),
-            E::Field(_) => self.error(
-                e,
-                "field access is not supported: the model language has no structs or tuples",
-            ),
+            E::Tuple(t) => ExprKind::Tuple(t.elems.iter().map(|x| self.expr(x)).collect()),
+            E::Field(f) => match &f.member {
+                syn::Member::Unnamed(i) => ExprKind::Field(self.boxed(&f.base), i.index as usize),
+                syn::Member::Named(_) => {
+                    self.expr(&f.base);
+                    self.error(
+                        e,
+                        "named fields are not supported: the model language has no structs (use \
+                         tuples or arrays)",
+                    )
+                }
+            },
             E::Struct(_) => self.error(e, "structs are not supported in an nmpc model"),
             E::Let(_) => self.error(
                 e,
@@ -773,6 +772,14 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 syn::Expr::Paren(p) => cur = &p.expr,
                 syn::Expr::Group(g) => cur = &g.expr,
                 syn::Expr::Unary(u) if matches!(u.op, syn::UnOp::Deref(_)) => cur = &u.expr,
+                syn::Expr::Field(_) => {
+                    self.diag.error(
+                        cur,
+                        "assigning to a tuple field is not supported: rebuild the tuple, \
+                         `t = (a, t.1);`",
+                    );
+                    return None;
+                }
                 syn::Expr::Path(p) if p.qself.is_none() && p.path.get_ident().is_some() => {
                     let name = p.path.get_ident().expect("checked").to_string();
                     let Some(b) = self.lookup(&name) else {

@@ -63,11 +63,12 @@
 //!   `f64::EPSILON`, `f64::MAX`, `f64::MIN`, `f64::MIN_POSITIVE`. A constant must evaluate to
 //!   finite numbers; a cycle between constants is an error.
 //! - Helper `fn`s: inlined at every call; they may call each other in any order; direct or
-//!   mutual recursion is an error. They take and return `f64`, `usize`, `bool` and arrays
-//!   (`[f64; N]`, `[[f64; M]; N]`, ...); `&T` parameters and `&e` arguments are accepted as
-//!   transparent borrows (and `*e` as a transparent dereference). A `usize` (or `bool`)
-//!   parameter receives a compile-time constant, e.g. a loop index. Parameters may be
-//!   `mut`. `const fn` is accepted. A helper must return a value.
+//!   mutual recursion is an error. They take and return `f64`, `usize`, `bool`, arrays
+//!   (`[f64; N]`, `[[f64; M]; N]`, ...) and tuples of these (`(Mat3, [f64; 3])`); `&T`
+//!   parameters and `&e` arguments are accepted as transparent borrows (and `*e` as a
+//!   transparent dereference). A `usize` (or `bool`) parameter receives a compile-time
+//!   constant, e.g. a loop index. Parameters may be `mut` (the function changes its own
+//!   copy). `const fn` is accepted. A helper must return a value.
 //! - Kernel `fn`s, marked by one attribute each (below).
 //! - `type` aliases of supported types (`type Mat3 = [[f64; 3]; 3];`).
 //! - `use` items: accepted; they matter only for the names they bring in (`PI`, `sinc`),
@@ -96,8 +97,9 @@
 //! one role. Kernels may also be called like helpers.
 //!
 //! ## Statements and expressions
-//! - `let` and `let mut`, with an optional type annotation (checked), and array
-//!   destructuring `let [a, b, c] = v;`. Shadowing and block scoping follow Rust.
+//! - `let` and `let mut`, with an optional type annotation (checked), and destructuring of
+//!   arrays and tuples, `let [a, b, c] = v;`, `let (r, p) = t;` (`_` ignores a part).
+//!   Shadowing and block scoping follow Rust.
 //! - Assignment and compound assignment (`= += -= *= /=`, and `%=` on usize) to variables
 //!   and array elements (`a[i][j] += e`). Arrays are values: `let b = a;` copies.
 //! - `for i in a..b`, `a..=b`, with `.rev()` and `.step_by(k)` in any order, over
@@ -114,7 +116,8 @@
 //! - Casts: `n as f64` (usize to f64), `e as usize` of a compile-time constant, and
 //!   `n as i32` in the exponent of `powi`.
 //! - Indexing `a[i]` with compile-time usize indices (checked against the length).
-//! - Array literals `[a, b, c]`, `[e; N]` with a constant `N`, and `a.len()`.
+//! - Array literals `[a, b, c]`, `[e; N]` with a constant `N`, and `a.len()`; tuple
+//!   expressions `(a, b)` and fields `t.0` (read only: assign the whole tuple).
 //! - Blocks, parentheses, calls of module functions (`f(x)`, `self::f(x)`), `return e`
 //!   (anywhere in a function).
 //! - The f64 methods `sin cos tan exp ln sqrt powi powf abs tanh atan2 min max hypot`
@@ -125,7 +128,7 @@
 //!   `nmpc_runtime::sinc`, or `sinc(x)` after `use nmpc::sinc;`.
 //!
 //! Everything else is a compile error spanned at the offending code, saying what is allowed:
-//! `while`, `loop`, `match`, closures, macros, tuples, structs, references `&mut`, method
+//! `while`, `loop`, `match`, closures, macros, structs, references `&mut`, method
 //! calls other than the above (e.g. `.iter()` on arrays), data-dependent conditions (use
 //! `min`, `max`, `abs`), non-constant indices or loop bounds, out-of-range indices, type
 //! and array-length mismatches, undefined names, assignments to immutable bindings,
@@ -133,9 +136,11 @@
 //! reported at once: lowering continues past an error, and evaluation turns an erroneous
 //! value into a silent "poison" value so that independent errors are still found.
 //!
-//! Errors inside a function are found when the function is read: syntax and name errors in
-//! every function, value errors (types, indices, constness) in the code a kernel reaches.
-//! Code in a branch that is not taken is checked by rustc alone, as plain Rust.
+//! Syntax and name errors are found in every function; value errors (types, lengths,
+//! indices, constness) in the code that the kernels reach, including kernels whose
+//! signature is wrong for their role (they are evaluated with placeholder arguments of
+//! their declared types). Helpers that no kernel calls, and branches that are not taken,
+//! are checked by rustc alone, as plain Rust.
 //!
 //! ## Limits
 //! Evaluation is bounded by [`Limits`] (loop iterations, evaluation steps, DAG nodes, call

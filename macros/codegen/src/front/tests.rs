@@ -227,8 +227,10 @@ fn wrong_kernel_signatures() {
         "#[dynamics(discrete)]
          pub fn f(x: [f64; 2], u: [f64; 1], _p: [f64; 0]) -> [f64; 2] { x }
          #[stage_cost]
-         pub fn l(x: [f64; 3], u: f64, _p: [f64; 1]) -> f64 { x[0] }",
+         pub fn l(x: [f64; 3], u: f64, _p: [f64; 1]) -> f64 { x[0] + x[3] * u }",
     );
+    // The body of the mis-signed kernel is still checked.
+    expect_one(&e, "the index is 3 but the array is `[f64; 3]`", "x[3]");
     expect_one(
         &e,
         "`x` has 3 elements here, but 2 in the #[dynamics] function `f`",
@@ -240,7 +242,7 @@ fn wrong_kernel_signatures() {
         "[f64; 1]",
     );
     expect_one(&e, "parameter 2 is `f64`", "f64");
-    assert_eq!(e.len(), 3, "{e:#?}");
+    assert_eq!(e.len(), 4, "{e:#?}");
 }
 
 #[test]
@@ -311,7 +313,7 @@ fn unsupported_syntax() {
          let hh = h(1.0);
          let t = x.iter().sum::<f64>();
          println!(\"{}\", s);
-         let pair = (1.0, 2.0);
+         let pair = S { a: 1.0 };
          [s + k]",
     ));
     expect_one(
@@ -326,7 +328,7 @@ fn unsupported_syntax() {
     expect_one(&e, "unknown method `iter`", "iter");
     assert!(!e.iter().any(|(m, _)| m.contains("`sum`")), "{e:#?}");
     expect_one(&e, "macro invocations (`println!`)", "println!(\"{}\", s)");
-    expect_one(&e, "tuples are not supported", "(1.0, 2.0)");
+    expect_one(&e, "structs are not supported", "S { a: 1.0 }");
     // A call of the closure's name is not a second error.
     assert!(!e.iter().any(|(m, _)| m.contains("`h`")), "{e:#?}");
     assert_eq!(e.len(), 7, "{e:#?}");

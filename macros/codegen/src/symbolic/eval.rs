@@ -137,7 +137,9 @@ impl Role {
 
 fn scalar_count(v: &Value) -> u64 {
     match v {
-        Value::Array(items) => items.iter().map(scalar_count).sum::<u64>().max(1),
+        Value::Array(items) | Value::Tuple(items) => {
+            items.iter().map(scalar_count).sum::<u64>().max(1)
+        }
         _ => 1,
     }
 }
@@ -305,7 +307,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
     fn is_constant(&self, v: &Value) -> bool {
         match v {
             Value::Real(n) => self.graph.const_value(*n).is_some(),
-            Value::Array(items) => items.iter().all(|i| self.is_constant(i)),
+            Value::Array(items) | Value::Tuple(items) => items.iter().all(|i| self.is_constant(i)),
             _ => true,
         }
     }
@@ -338,6 +340,14 @@ impl<'d, 'a> Evaluator<'d, 'a> {
             TyExprKind::Usize => Ty::Usize,
             TyExprKind::Bool => Ty::Bool,
             TyExprKind::Error => Ty::Unknown,
+            TyExprKind::Tuple(items) if items.is_empty() => Ty::Unit,
+            TyExprKind::Tuple(items) => {
+                let mut tys = Vec::with_capacity(items.len());
+                for t in items {
+                    tys.push(self.resolve_ty(t)?);
+                }
+                Ty::Tuple(tys)
+            }
             TyExprKind::Alias(id) => {
                 if self.alias_depth > 32 {
                     self.error(
@@ -468,6 +478,32 @@ impl<'d, 'a> Evaluator<'d, 'a> {
         match pat {
             Pat::Bind(s) => frame.set(*s, value),
             Pat::Wild => {}
+            Pat::Tuple(pats, at) => match value {
+                Value::Tuple(items) if items.len() == pats.len() => {
+                    for (p, v) in pats.iter().zip(items) {
+                        self.bind(frame, p, v);
+                    }
+                }
+                Value::Poison => {
+                    for p in pats {
+                        self.bind(frame, p, Value::Poison);
+                    }
+                }
+                other => {
+                    self.error(
+                        *at,
+                        format!(
+                            "this pattern destructures a tuple of {} elements, but the value is \
+                             `{}`",
+                            pats.len(),
+                            other.ty()
+                        ),
+                    );
+                    for p in pats {
+                        self.bind(frame, p, Value::Poison);
+                    }
+                }
+            },
             Pat::Array(pats, at) => match value {
                 Value::Array(items) if items.len() == pats.len() => {
                     for (p, v) in pats.iter().zip(items) {
@@ -762,6 +798,22 @@ impl<'d, 'a> Evaluator<'d, 'a> {
                 self.charge(total, at)?;
                 Value::Array(vec![v; n as usize])
             }
+            ExprKind::Tuple(items) if items.is_empty() => Value::Unit,
+            ExprKind::Tuple(items) => {
+                let mut values = Vec::with_capacity(items.len());
+                for item in items {
+                    values.push(self.expr(frame, item)?);
+                }
+                Value::Tuple(values)
+            }
+            ExprKind::Field(base, k) => match self.expr(frame, base)? {
+                Value::Tuple(mut items) if *k < items.len() => items.swap_remove(*k),
+                Value::Poison => Value::Poison,
+                other => self.error(
+                    at,
+                    format!("no field `{k}` on a value of type `{}`", other.ty()),
+                ),
+            },
             ExprKind::Call(f, args) => {
                 let mut values = Vec::with_capacity(args.len());
                 for a in args {
@@ -1242,6 +1294,31 @@ impl<'d, 'a> Evaluator<'d, 'a> {
             msg.push_str(" (apply it to the elements of an array in a loop)");
         }
         self.error(at, msg)
+    }
+
+    /// A symbolic value of type `ty` for evaluating a function whose signature is wrong
+    /// (only to find the errors in its body): f64 parts are an arbitrary input leaf, other
+    /// parts are poison.
+    pub fn placeholder(&mut self, ty: &Ty) -> Value {
+        match ty {
+            Ty::F64 => Value::Real(self.graph.input(Input::Param(0))),
+            Ty::Array(elem, n) => Value::Array((0..*n).map(|_| self.placeholder(elem)).collect()),
+            Ty::Tuple(items) => Value::Tuple(items.iter().map(|t| self.placeholder(t)).collect()),
+            _ => Value::Poison,
+        }
+    }
+
+    /// Evaluates the function `f` with placeholder arguments of its declared parameter
+    /// types, to report the errors in its body when its signature is wrong for its role.
+    pub fn check_body(&mut self, f: FnId) {
+        self.begin();
+        let def = self.def;
+        let mut args = Vec::new();
+        for p in &def.fns[f.0].params {
+            let ty = self.resolve_ty(&p.ty).unwrap_or(Ty::Unknown);
+            args.push(self.placeholder(&ty));
+        }
+        let _ = self.kernel(f, args);
     }
 
     /// The input leaves of a kernel argument: `[x0, x1, ...]` for `kind`.

@@ -60,6 +60,13 @@ pub fn build_model<'a>(
             KernelRole::TerminalConstraint => terminal_constraints = Some(roots),
         }
     }
+    // Kernels whose signature is wrong for their role are still evaluated, with
+    // placeholder arguments, so that the errors in their bodies are reported too.
+    for k in &def.kernels {
+        if !sigs.kernels.iter().any(|s| s.func == k.func) {
+            ev.check_body(k.func);
+        }
+    }
     if ev.diag().has_errors() {
         return None;
     }

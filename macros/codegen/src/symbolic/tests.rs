@@ -22,6 +22,10 @@ mod cartpole {
     include!("../../tests/fixtures/cartpole.rs");
 }
 #[allow(dead_code, clippy::all)]
+mod newton_euler {
+    include!("../../tests/fixtures/newton_euler.rs");
+}
+#[allow(dead_code, clippy::all)]
 mod tour {
     include!("../../tests/fixtures/tour.rs");
 }
@@ -29,6 +33,7 @@ mod tour {
 const HOLONOMIC: &str = include_str!("../../tests/fixtures/holonomic.rs");
 const ARM: &str = include_str!("../../tests/fixtures/arm.rs");
 const CARTPOLE: &str = include_str!("../../tests/fixtures/cartpole.rs");
+const NEWTON_EULER: &str = include_str!("../../tests/fixtures/newton_euler.rs");
 const TOUR: &str = include_str!("../../tests/fixtures/tour.rs");
 
 /// The module `pub mod name { src }` with the kernel attribute `roles[k].1` added to the
@@ -262,6 +267,31 @@ fn continuous_cartpole_with_parameters_matches_plain_rust() {
             &eval(&ir, &ir.terminal_constraints, &x, &[], &p),
             &cartpole::terminal_g(x, p),
             "gT",
+        );
+    }
+}
+
+#[test]
+fn newton_euler_arm_with_adjoints_and_tuples_matches_plain_rust() {
+    let ir = read(
+        NEWTON_EULER,
+        "newton_euler",
+        &[("f", "dynamics(discrete)"), ("l", "stage_cost")],
+    );
+    let mut rng = Rng(5);
+    for _ in 0..50 {
+        let x = rng.array::<6>(-3.0, 3.0);
+        let u = rng.array::<3>(-2.0, 2.0);
+        let p: [f64; 0] = [];
+        assert_close(
+            &eval(&ir, &ir.dynamics, &x, &u, &p),
+            &newton_euler::f(x, u, p),
+            "f",
+        );
+        assert_close(
+            &eval(&ir, &[ir.stage_cost], &x, &u, &p),
+            &[newton_euler::l(x, u, p)],
+            "l",
         );
     }
 }

@@ -21,6 +21,8 @@ pub enum Value {
     Bool(bool),
     /// An array (`[T; N]`).
     Array(Vec<Value>),
+    /// A tuple (`(A, B, ...)`, at least one element).
+    Tuple(Vec<Value>),
     /// `()`, the value of statements and of blocks without a trailing expression.
     Unit,
     /// The value of an expression whose error was already reported: every operation on it
@@ -40,6 +42,8 @@ pub enum Ty {
     Bool,
     /// `[T; N]`
     Array(Box<Ty>, usize),
+    /// `(A, B, ...)`, at least one element.
+    Tuple(Vec<Ty>),
     /// `()`
     Unit,
     /// The type of [`Value::Poison`] (and of the elements of an empty array): compatible
@@ -62,6 +66,7 @@ impl Value {
                     .unwrap_or(Ty::Unknown);
                 Ty::Array(Box::new(elem), items.len())
             }
+            Value::Tuple(items) => Ty::Tuple(items.iter().map(Value::ty).collect()),
             Value::Unit => Ty::Unit,
             Value::Poison => Ty::Unknown,
         }
@@ -71,7 +76,7 @@ impl Value {
     pub fn is_poisoned(&self) -> bool {
         match self {
             Value::Poison => true,
-            Value::Array(items) => items.iter().any(Value::is_poisoned),
+            Value::Array(items) | Value::Tuple(items) => items.iter().any(Value::is_poisoned),
             _ => false,
         }
     }
@@ -99,6 +104,9 @@ impl Ty {
         match (self, other) {
             (Ty::Unknown, _) | (_, Ty::Unknown) => true,
             (Ty::Array(a, n), Ty::Array(b, m)) => n == m && a.fits(b),
+            (Ty::Tuple(a), Ty::Tuple(b)) => {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.fits(y))
+            }
             (a, b) => a == b,
         }
     }
@@ -107,6 +115,7 @@ impl Ty {
     pub fn scalars(&self) -> usize {
         match self {
             Ty::Array(elem, n) => elem.scalars().saturating_mul(*n),
+            Ty::Tuple(items) => items.iter().map(Ty::scalars).fold(0, usize::saturating_add),
             Ty::Unit => 0,
             _ => 1,
         }
@@ -130,6 +139,19 @@ impl fmt::Display for Ty {
             Ty::Usize => write!(f, "usize"),
             Ty::Bool => write!(f, "bool"),
             Ty::Array(elem, n) => write!(f, "[{elem}; {n}]"),
+            Ty::Tuple(items) => {
+                write!(f, "(")?;
+                for (k, t) in items.iter().enumerate() {
+                    if k > 0 {
+                        write!(f, ", ")?;
+                    }
+                    write!(f, "{t}")?;
+                }
+                if items.len() == 1 {
+                    write!(f, ",")?;
+                }
+                write!(f, ")")
+            }
             Ty::Unit => write!(f, "()"),
             Ty::Unknown => write!(f, "_"),
         }
