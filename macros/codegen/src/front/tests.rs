@@ -544,3 +544,30 @@ fn expand_reports_bad_options_together_with_model_errors() {
     assert!(out.contains("unknown nmpc_model option `krate`"), "{out}");
     assert!(out.contains("has no dynamics") && out.contains("has no stage cost"));
 }
+
+#[test]
+fn evaluation_depth_limit_is_an_error_not_a_stack_overflow() {
+    // A chain of 30 helpers, each nesting 21 levels deep: 630 levels of evaluation, more
+    // than the default limit, which keeps even a debug build's 2 MiB test thread safe.
+    let mut extra = String::new();
+    for k in 0..30 {
+        let sum = vec!["v"; 20].join(" + ");
+        let next = if k == 29 {
+            "v".to_string()
+        } else {
+            format!("h{}(v)", k + 1)
+        };
+        extra.push_str(&format!("fn h{k}(v: f64) -> f64 {{ {next} + {sum} }}\n"));
+    }
+    let src = format!("pub mod m {{ {} {extra} }}", constraint("[h0(x[0])]"));
+    let m: syn::ItemMod = syn::parse_str(&src).expect("parses");
+    let e = match parse_model(&m) {
+        Ok(_) => panic!("expected an error"),
+        Err(e) => e,
+    };
+    assert!(
+        e.to_string()
+            .contains("evaluation nests deeper than 500 levels"),
+        "{e}"
+    );
+}

@@ -154,6 +154,8 @@ pub struct Evaluator<'d, 'a> {
     consts: Vec<ConstState>,
     steps: u64,
     call_depth: usize,
+    /// Current recursion depth of [`Evaluator::expr`].
+    depth: usize,
     alias_depth: usize,
     /// The `for` loops being unrolled, outermost first (the step limit names the
     /// outermost).
@@ -174,6 +176,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
             consts,
             steps: 0,
             call_depth: 0,
+            depth: 0,
             alias_depth: 0,
             loops: Vec::new(),
             nodes_exceeded: false,
@@ -200,6 +203,7 @@ impl<'d, 'a> Evaluator<'d, 'a> {
         self.steps = 0;
         self.loops.clear();
         self.call_depth = 0;
+        self.depth = 0;
     }
 
     fn charge(&mut self, n: u64, at: At<'a>) -> Flow<'a, ()> {
@@ -718,144 +722,216 @@ impl<'d, 'a> Evaluator<'d, 'a> {
 
     // ----- expressions ---------------------------------------------------------------
 
+    /// Evaluates an expression. This is the recursion of evaluation, so it only
+    /// dispatches (larger cases live in their own functions) and keeps its stack frame
+    /// small; the depth is bounded by [`Limits::max_eval_depth`].
     fn expr(&mut self, frame: &mut Frame, e: &Expr<'a>) -> Flow<'a, Value> {
         self.charge(1, e.at)?;
+        if self.depth >= self.limits.max_eval_depth {
+            self.diag.once(
+                e.at,
+                format!(
+                    "evaluation nests deeper than {} levels here (deeply nested expressions or \
+                     calls); split the expression with `let` bindings",
+                    self.limits.max_eval_depth
+                ),
+            );
+            return Err(Interrupt::Abort);
+        }
+        self.depth += 1;
+        let r = self.expr_kind(frame, e);
+        self.depth -= 1;
+        r
+    }
+
+    fn expr_kind(&mut self, frame: &mut Frame, e: &Expr<'a>) -> Flow<'a, Value> {
         let at = e.at;
-        Ok(match &e.kind {
-            ExprKind::Error => Value::Poison,
+        match &e.kind {
+            ExprKind::Error => Ok(Value::Poison),
             ExprKind::Float(v) => {
                 let n = self.graph.constant(*v);
-                self.real(n, at)?
+                self.real(n, at)
             }
-            ExprKind::Int(n) => Value::Int(*n),
-            ExprKind::Bool(b) => Value::Bool(*b),
-            ExprKind::Local(s) => {
-                let v = frame.get(*s);
-                let n = scalar_count(v);
-                let v = v.clone();
-                self.charge(n, at)?;
-                v
-            }
-            ExprKind::Const(id) => {
-                let v = self.const_value(*id, at)?;
-                if let Value::Array(_) = v {
-                    self.charge(scalar_count(&v), at)?;
-                }
-                v
-            }
+            ExprKind::Int(n) => Ok(Value::Int(*n)),
+            ExprKind::Bool(b) => Ok(Value::Bool(*b)),
+            ExprKind::Local(s) => self.local(frame, *s, at),
+            ExprKind::Const(id) => self.constant(*id, at),
             ExprKind::Unary(op, a) => {
                 let v = self.expr(frame, a)?;
-                self.unary(*op, v, at)?
+                self.unary(*op, v, at)
             }
-            ExprKind::Binary(op @ (BinOp::And | BinOp::Or), a, b) => {
-                self.logic(frame, *op, a, b)?
-            }
+            ExprKind::Binary(op @ (BinOp::And | BinOp::Or), a, b) => self.logic(frame, *op, a, b),
             ExprKind::Binary(op, a, b) => {
                 let x = self.expr(frame, a)?;
                 let y = self.expr(frame, b)?;
-                self.binary(*op, x, y, at)?
+                self.binary(*op, x, y, at)
             }
-            ExprKind::Cast(a, ty) => self.cast(frame, a, *ty, at)?,
-            ExprKind::Index(..) => self.index(frame, e)?,
-            ExprKind::Array(items) => {
-                let mut values = Vec::with_capacity(items.len());
-                let mut elem_ty: Option<Ty> = None;
-                for item in items {
-                    let v = self.expr(frame, item)?;
-                    let ty = v.ty();
-                    let v = match &elem_ty {
-                        Some(t) if !ty.fits(t) => self.error(
-                            item.at,
-                            mismatch("an array element (all elements have one type)", t, &ty),
-                        ),
-                        Some(_) => v,
-                        None => {
-                            if ty != Ty::Unknown {
-                                elem_ty = Some(ty);
-                            }
-                            v
-                        }
-                    };
-                    values.push(v);
-                }
-                Value::Array(values)
-            }
-            ExprKind::Repeat(elem, len) => {
-                let v = self.expr(frame, elem)?;
-                let Some(n) = self.const_usize(len, Role::Length)? else {
-                    return Ok(Value::Poison);
-                };
-                let total = scalar_count(&v).saturating_mul(n);
-                if total > self.limits.max_array_scalars as u64 {
-                    return Ok(self.error(
-                        at,
-                        format!(
-                            "this array has {total} elements; the limit is {}",
-                            self.limits.max_array_scalars
-                        ),
-                    ));
-                }
-                self.charge(total, at)?;
-                Value::Array(vec![v; n as usize])
-            }
-            ExprKind::Tuple(items) if items.is_empty() => Value::Unit,
-            ExprKind::Tuple(items) => {
-                let mut values = Vec::with_capacity(items.len());
-                for item in items {
-                    values.push(self.expr(frame, item)?);
-                }
-                Value::Tuple(values)
-            }
-            ExprKind::Field(base, k) => match self.expr(frame, base)? {
-                Value::Tuple(mut items) if *k < items.len() => items.swap_remove(*k),
-                Value::Poison => Value::Poison,
-                other => self.error(
-                    at,
-                    format!("no field `{k}` on a value of type `{}`", other.ty()),
-                ),
-            },
-            ExprKind::Call(f, args) => {
-                let mut values = Vec::with_capacity(args.len());
-                for a in args {
-                    values.push(self.expr(frame, a)?);
-                }
-                let arg_at: Vec<At<'a>> = args.iter().map(|a| a.at).collect();
-                self.call(*f, values, &arg_at, at)?
-            }
-            ExprKind::Builtin(b, args) => self.builtin(frame, *b, args, at)?,
-            ExprKind::If(cond, then, otherwise) => match self.expr(frame, cond)? {
-                Value::Bool(true) => self.block(frame, then)?,
-                Value::Bool(false) => match otherwise {
-                    Some(o) => self.expr(frame, o)?,
-                    None => Value::Unit,
-                },
-                Value::Poison => Value::Poison,
-                other => self.error(
-                    cond.at,
-                    format!(
-                        "`if` conditions must be compile-time constant bools, found `{}`",
-                        other.ty()
-                    ),
-                ),
-            },
-            ExprKind::Block(b) => self.block(frame, b)?,
+            ExprKind::Cast(a, ty) => self.cast(frame, a, *ty, at),
+            ExprKind::Index(..) => self.index(frame, e),
+            ExprKind::Array(items) => self.array(frame, items),
+            ExprKind::Repeat(elem, len) => self.repeat(frame, elem, len, at),
+            ExprKind::Tuple(items) => self.tuple(frame, items),
+            ExprKind::Field(base, k) => self.field(frame, base, *k, at),
+            ExprKind::Call(f, args) => self.call_expr(frame, *f, args, at),
+            ExprKind::Builtin(b, args) => self.builtin(frame, *b, args, at),
+            ExprKind::If(cond, then, otherwise) => self.if_expr(frame, cond, then, otherwise),
+            ExprKind::Block(b) => self.block(frame, b),
             ExprKind::For(f) => {
                 self.for_loop(frame, f, at)?;
-                Value::Unit
+                Ok(Value::Unit)
             }
             ExprKind::Assign(place, op, value) => {
                 self.assign(frame, place, *op, value, at)?;
-                Value::Unit
+                Ok(Value::Unit)
             }
             ExprKind::Return(v) => {
                 let (value, v_at) = match v {
                     Some(x) => (self.expr(frame, x)?, x.at),
                     None => (Value::Unit, at),
                 };
-                return Err(Interrupt::Return(value, v_at));
+                Err(Interrupt::Return(value, v_at))
             }
-            ExprKind::Break => return Err(Interrupt::Break),
-            ExprKind::Continue => return Err(Interrupt::Continue),
+            ExprKind::Break => Err(Interrupt::Break),
+            ExprKind::Continue => Err(Interrupt::Continue),
+        }
+    }
+
+    /// Reads a local variable (a copy: arrays are values).
+    fn local(&mut self, frame: &Frame, s: Slot, at: At<'a>) -> Flow<'a, Value> {
+        let v = frame.get(s);
+        let n = scalar_count(v);
+        let v = v.clone();
+        self.charge(n, at)?;
+        Ok(v)
+    }
+
+    fn constant(&mut self, id: ConstId, at: At<'a>) -> Flow<'a, Value> {
+        let v = self.const_value(id, at)?;
+        if let Value::Array(_) = v {
+            self.charge(scalar_count(&v), at)?;
+        }
+        Ok(v)
+    }
+
+    /// `[a, b, c]`: all elements must have one type.
+    fn array(&mut self, frame: &mut Frame, items: &[Expr<'a>]) -> Flow<'a, Value> {
+        let mut values = Vec::with_capacity(items.len());
+        let mut elem_ty: Option<Ty> = None;
+        for item in items {
+            let v = self.expr(frame, item)?;
+            let ty = v.ty();
+            let v = match &elem_ty {
+                Some(t) if !ty.fits(t) => self.error(
+                    item.at,
+                    mismatch("an array element (all elements have one type)", t, &ty),
+                ),
+                Some(_) => v,
+                None => {
+                    if ty != Ty::Unknown {
+                        elem_ty = Some(ty);
+                    }
+                    v
+                }
+            };
+            values.push(v);
+        }
+        Ok(Value::Array(values))
+    }
+
+    /// `[e; n]`
+    fn repeat(
+        &mut self,
+        frame: &mut Frame,
+        elem: &Expr<'a>,
+        len: &ConstExpr<'a>,
+        at: At<'a>,
+    ) -> Flow<'a, Value> {
+        let v = self.expr(frame, elem)?;
+        let Some(n) = self.const_usize(len, Role::Length)? else {
+            return Ok(Value::Poison);
+        };
+        let total = scalar_count(&v).saturating_mul(n);
+        if total > self.limits.max_array_scalars as u64 {
+            return Ok(self.error(
+                at,
+                format!(
+                    "this array has {total} elements; the limit is {}",
+                    self.limits.max_array_scalars
+                ),
+            ));
+        }
+        self.charge(total, at)?;
+        Ok(Value::Array(vec![v; n as usize]))
+    }
+
+    /// `(a, b)`; `()` is the unit value.
+    fn tuple(&mut self, frame: &mut Frame, items: &[Expr<'a>]) -> Flow<'a, Value> {
+        if items.is_empty() {
+            return Ok(Value::Unit);
+        }
+        let mut values = Vec::with_capacity(items.len());
+        for item in items {
+            values.push(self.expr(frame, item)?);
+        }
+        Ok(Value::Tuple(values))
+    }
+
+    /// `t.k`
+    fn field(
+        &mut self,
+        frame: &mut Frame,
+        base: &Expr<'a>,
+        k: usize,
+        at: At<'a>,
+    ) -> Flow<'a, Value> {
+        Ok(match self.expr(frame, base)? {
+            Value::Tuple(mut items) if k < items.len() => items.swap_remove(k),
+            Value::Poison => Value::Poison,
+            other => self.error(
+                at,
+                format!("no field `{k}` on a value of type `{}`", other.ty()),
+            ),
+        })
+    }
+
+    /// A call of a module function: the arguments are evaluated, then the call inlined.
+    fn call_expr(
+        &mut self,
+        frame: &mut Frame,
+        f: FnId,
+        args: &[Expr<'a>],
+        at: At<'a>,
+    ) -> Flow<'a, Value> {
+        let mut values = Vec::with_capacity(args.len());
+        for a in args {
+            values.push(self.expr(frame, a)?);
+        }
+        let arg_at: Vec<At<'a>> = args.iter().map(|a| a.at).collect();
+        self.call(f, values, &arg_at, at)
+    }
+
+    /// `if` on a compile-time constant condition: only the taken branch is evaluated.
+    fn if_expr(
+        &mut self,
+        frame: &mut Frame,
+        cond: &Expr<'a>,
+        then: &Block<'a>,
+        otherwise: &Option<Box<Expr<'a>>>,
+    ) -> Flow<'a, Value> {
+        Ok(match self.expr(frame, cond)? {
+            Value::Bool(true) => self.block(frame, then)?,
+            Value::Bool(false) => match otherwise {
+                Some(o) => self.expr(frame, o)?,
+                None => Value::Unit,
+            },
+            Value::Poison => Value::Poison,
+            other => self.error(
+                cond.at,
+                format!(
+                    "`if` conditions must be compile-time constant bools, found `{}`",
+                    other.ty()
+                ),
+            ),
         })
     }
 

@@ -18,6 +18,9 @@ pub struct Limits {
     pub max_array_scalars: usize,
     /// Syntactic nesting of one expression.
     pub max_nesting: usize,
+    /// Nesting of expression evaluation, across inlined calls: bounds the evaluator's
+    /// recursion (and so its stack use) whatever the model.
+    pub max_eval_depth: usize,
     /// `rk4_steps` of continuous dynamics (each step repeats the dynamics four times in
     /// the generated code).
     pub max_rk4_steps: u64,
@@ -31,7 +34,8 @@ impl Default for Limits {
             max_nodes: 500_000,
             max_call_depth: 64,
             max_array_scalars: 100_000,
-            max_nesting: 500,
+            max_nesting: 256,
+            max_eval_depth: 500,
             max_rk4_steps: 1_000,
         }
     }
