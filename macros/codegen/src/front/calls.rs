@@ -1,6 +1,6 @@
 //! The call graph of the module's functions: helpers are inlined, so calls must not form a
 //! cycle. Each cycle is reported once, at a call that closes it, and every function on a
-//! cycle is marked [`FnDef::recursive`] so that evaluation does not follow it.
+//! cycle is marked [`FnDef::recursive`](super::ast::FnDef::recursive) so that evaluation does not follow it.
 
 use super::ast::ModelDef;
 use super::diag::Diagnostics;

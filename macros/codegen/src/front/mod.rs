@@ -89,7 +89,9 @@
 //! | `#[path_constraint]` | `fn(x, u, p) -> [f64; NG]` | `g(x, u, p)`, bounds at run time (optional) |
 //! | `#[terminal_constraint]` | `fn(x, p) -> [f64; NGT]` | `g_T(x, p)`, bounds at run time (optional) |
 //!
-//! The parameters are positional (any names, `_p` for an unused one); `p` is always present,
+//! The attributes are written as bare names (they are removed by `#[nmpc_model]` before
+//! the module is compiled). The parameters are positional (any names, `_p` for an unused
+//! one) and may be written as borrows (`x: &[f64; NX]`); `p` is always present,
 //! `[f64; 0]` when unused. Array lengths are literals or usize constant expressions
 //! (`[f64; NX]`, `[f64; 2 * N]`). All kernels must agree on `NX`, `NU`, `NP`. `K` in
 //! `rk4_steps = K` is a positive integer literal or a usize `const` of the module (at most
@@ -112,7 +114,10 @@
 //! - Arithmetic `+ - * /` on f64 and on usize (checked: overflow, underflow and division by
 //!   zero are errors), `%` on usize, unary `-` on f64.
 //! - Literals: f64 (`1.0`, `2e-3`, `1f64`), usize integers (`3`, `3usize`), `true`/`false`.
-//!   An integer literal is a usize: write `2.0`, not `2`, for an f64.
+//!   An integer literal is a usize: write `2.0`, not `2`, for an f64. Other numeric types
+//!   (`f32`, `i32`, `u8`, ...) are not part of the language.
+//! - Names: local variables and parameters, the module's constants (`N`, `self::N`), and
+//!   the f64 constants listed under Items.
 //! - Casts: `n as f64` (usize to f64), `e as usize` of a compile-time constant, and
 //!   `n as i32` in the exponent of `powi`.
 //! - Indexing `a[i]` with compile-time usize indices (checked against the length).
@@ -143,8 +148,11 @@
 //! are checked by rustc alone, as plain Rust.
 //!
 //! ## Limits
-//! Evaluation is bounded by [`Limits`] (loop iterations, evaluation steps, DAG nodes, call
-//! depth, array size, expression nesting, `rk4_steps`); exceeding one is a compile error.
+//! Reading a model never hangs: it is bounded by [`Limits`], and exceeding a bound is a
+//! compile error naming it. The defaults: 100 000 iterations per `for` loop (checked before
+//! unrolling), 10 000 000 evaluation steps per kernel, 500 000 DAG nodes, calls nested 64
+//! deep, 100 000 scalars per array, expressions nested 256 deep (500 levels of evaluation
+//! across calls), `rk4_steps` at most 1 000.
 
 pub mod ast;
 pub mod calls;
@@ -200,8 +208,8 @@ pub fn parse_model_with_limits(
     }
 }
 
-/// Removes the kernel attributes (#[dynamics(..)], #[stage_cost], #[terminal_cost],
-/// #[path_constraint], #[terminal_constraint]) so the items compile as plain Rust.
+/// Removes the kernel attributes (`#[dynamics(..)]`, `#[stage_cost]`, `#[terminal_cost]`,
+/// `#[path_constraint]`, `#[terminal_constraint]`) so the items compile as plain Rust.
 pub fn strip_nmpc_attributes(module: &mut syn::ItemMod) {
     let Some((_, items)) = &mut module.content else {
         return;

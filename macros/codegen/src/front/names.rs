@@ -196,6 +196,14 @@ pub fn method_hint(name: &str) -> Option<&'static str> {
         }
         "clone" | "to_owned" => "arrays are values: copy one with `let b = a;`",
         "sin_cos" => "call `sin()` and `cos()` separately (the code generator shares them)",
+        "clamp" => "write `x.max(lo).min(hi)`",
+        "recip" => "write `1.0 / x`",
+        "mul_add" => "write `x * a + b`",
+        "atan" => "write `x.atan2(1.0)`",
+        "to_radians" => "multiply by `std::f64::consts::PI / 180.0`",
+        "to_degrees" => "multiply by `180.0 / std::f64::consts::PI`",
+        "sinh" | "cosh" => "write it with `exp()`, e.g. `0.5 * (x.exp() - (-x).exp())`",
+        "cbrt" => "for x > 0 write `x.powf(1.0 / 3.0)`",
         _ => return None,
     })
 }

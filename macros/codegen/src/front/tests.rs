@@ -571,3 +571,64 @@ fn evaluation_depth_limit_is_an_error_not_a_stack_overflow() {
         "{e}"
     );
 }
+
+#[test]
+fn the_documented_example_is_a_valid_model() {
+    // The example of the language description in this module's docs, read from the source.
+    let docs = include_str!("mod.rs");
+    let mut code = String::new();
+    let mut inside = false;
+    for line in docs.lines() {
+        let Some(text) = line.strip_prefix("//!") else {
+            continue;
+        };
+        let text = text.strip_prefix(' ').unwrap_or(text);
+        if text.starts_with("```") {
+            if inside {
+                break;
+            }
+            inside = true;
+            continue;
+        }
+        if inside {
+            code.push_str(text);
+            code.push('\n');
+        }
+    }
+    let file: syn::File = syn::parse_str(&code).expect("the example parses");
+    let module = file
+        .items
+        .iter()
+        .find_map(|i| match i {
+            syn::Item::Mod(m) => Some(m),
+            _ => None,
+        })
+        .expect("the example has a module");
+    let ir = match parse_model(module) {
+        Ok(ir) => ir,
+        Err(e) => panic!("the documented example has errors: {e}"),
+    };
+    assert_eq!(
+        (ir.dims.nx, ir.dims.nu, ir.dims.np, ir.dims.ng),
+        (3, 2, 0, 1)
+    );
+    assert!(ir.terminal_cost.is_some());
+    // x⁺ at x = (1, 2, 0.5), u = (2, 0.3): the forward-Euler step of the docs.
+    let x = [1.0, 2.0, 0.5];
+    let u = [2.0, 0.3];
+    let v = crate::ir::evaluate(
+        &ir.graph,
+        &ir.dynamics,
+        &crate::ir::Inputs {
+            x: &x,
+            u: &u,
+            ..Default::default()
+        },
+    );
+    let want = [
+        1.0 + 0.1 * 2.0 * 0.5f64.cos(),
+        2.0 + 0.1 * 2.0 * 0.5f64.sin(),
+        0.5 + 0.1 * 0.3,
+    ];
+    assert_eq!(v, want);
+}
