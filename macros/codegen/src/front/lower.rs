@@ -513,7 +513,7 @@ impl<'m, 'a> Lowerer<'m, 'a> {
                 }
                 ExprKind::Block(Box::new(self.block(&b.block)))
             }
-            E::ForLoop(f) => self.for_loop(f, e),
+            E::ForLoop(f) => self.for_loop(f),
             E::Return(r) => {
                 let value = r.expr.as_ref().map(|v| self.boxed(v));
                 if !self.in_fn {
@@ -979,7 +979,7 @@ impl<'m, 'a> Lowerer<'m, 'a> {
         ExprKind::If(cond, then, otherwise)
     }
 
-    fn for_loop(&mut self, f: &'a syn::ExprForLoop, e: &'a syn::Expr) -> ExprKind<'a> {
+    fn for_loop(&mut self, f: &'a syn::ExprForLoop) -> ExprKind<'a> {
         if let Some(label) = &f.label {
             self.diag
                 .error(label, "loop labels are not supported in an nmpc model");
@@ -1003,7 +1003,6 @@ impl<'m, 'a> Lowerer<'m, 'a> {
         let body = Box::new(self.block(&f.body));
         self.loop_depth -= 1;
         self.scopes.pop();
-        let _ = e;
         match range {
             Some(range) => ExprKind::For(For { var, range, body }),
             None => ExprKind::Error,

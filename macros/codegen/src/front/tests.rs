@@ -632,3 +632,17 @@ fn the_documented_example_is_a_valid_model() {
     ];
     assert_eq!(v, want);
 }
+
+#[test]
+fn expand_of_a_valid_model_keeps_the_plain_module() {
+    let item = format!("pub mod m {{ {} }}", with_kernels(""));
+    let out = expand(proc_macro2::TokenStream::new(), &item);
+    assert!(
+        out.contains("pub fn f") && out.contains("pub fn l"),
+        "{out}"
+    );
+    assert!(
+        !out.contains("dynamics") && !out.contains("stage_cost"),
+        "{out}"
+    );
+}
