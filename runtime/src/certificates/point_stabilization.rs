@@ -614,7 +614,7 @@ impl PointStabilizationCertificate {
         let tau = to_f64(params.tau());
         let (maneuver_time, constraint_k_m, discrete_k_m) = match robot {
             Some((robot, bounds)) => {
-                let mt = maneuver_time_line_search(robot, bounds, 2001)?;
+                let mt = maneuver_time_line_search(robot, bounds, 20_001)?;
                 let steps = maneuver_steps(mt.t_bar_m + mt.error_bound, tau)?;
                 let discrete = min_admissible_k_m(robot, bounds, tau, steps.saturating_mul(4))?;
                 (Some(mt), Some(steps), discrete)
