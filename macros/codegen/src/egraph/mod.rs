@@ -2,10 +2,41 @@
 //! singularities rewritten before differentiation) and pass 2 on every generated kernel
 //! (all outputs under one root, bounded saturation, weighted-flop extraction).
 //!
-//! Until the e-graph lands, [`simplify`] is the identity: it returns the roots unchanged,
-//! which is a valid (if unsimplified) result for every caller.
+//! ```text
+//! Graph roots ──(lang: one e-node per IR node, all roots in one e-graph)──▶ EGraph
+//!   ──(rules: bounded saturation, node/iteration limits, no time limit)──▶ EGraph
+//!   ──(extract: DAG cost = weighted flops + penalty for divisions that may vanish)──▶
+//!   new nodes in the same Graph, new roots
+//! ```
+//!
+//! - [`lang`]: the e-graph language [`lang::Math`], which wraps the IR's operator table.
+//! - [`facts`]: constant folding and value ranges (the egg `Analysis`).
+//! - [`rules`]: the rewrite rules by family.
+//! - [`cost`]: the cost model.
+//! - [`extract`]: DAG-aware extraction back into the [`Graph`].
+//!
+//! # Determinism
+//! There is no wall-clock limit: saturation stops at the node or iteration limit of
+//! [`SimplifySettings`] or when nothing changes. egg hashes with a fixed (Fx) hasher,
+//! classes and candidates are visited in id order, and the extractor's costs are integers,
+//! so the same input gives the same output in every run and every process.
 
-use crate::ir::{Graph, NodeId};
+pub mod cost;
+pub mod extract;
+pub mod facts;
+pub mod lang;
+pub mod rules;
+
+#[cfg(test)]
+mod tests;
+
+use std::time::Duration;
+
+use egg::{BackoffScheduler, EGraph, Id, Runner};
+
+use crate::ir::{Graph, Node, NodeId};
+use facts::FactsAnalysis;
+use lang::Math;
 
 /// Which of the two passes runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -19,25 +50,80 @@ pub enum Pass {
 
 /// Limits of one run. Saturation stops at whichever limit is hit first; there is no
 /// wall-clock limit, so the result is deterministic.
+///
+/// A run has two phases: *saturation* with every rule of the pass, then *cleanup* with the
+/// shrinking rules only (folding, cancelling, factoring, normal forms), so that what the
+/// last saturation iteration created is also normalised before extraction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SimplifySettings {
     /// Which pass.
     pub pass: Pass,
-    /// Maximum number of e-nodes.
+    /// Maximum number of e-nodes (checked by egg after each rule's matches are applied,
+    /// so one iteration can end somewhat above it).
     pub node_limit: usize,
-    /// Maximum number of rewrite iterations.
+    /// Maximum e-nodes per e-node of the input: the e-graph stops growing at
+    /// `min(node_limit, growth_limit · input e-nodes)`, so that small inputs stay cheap.
+    pub growth_limit: usize,
+    /// Maximum number of saturation iterations (`0`: no rewriting, extraction only).
     pub iter_limit: usize,
+    /// Maximum number of cleanup iterations after saturation.
+    pub cleanup_iter_limit: usize,
+    /// Initial per-iteration match limit of an exploring rule in egg's
+    /// `BackoffScheduler` (at least half the input's e-nodes; normalising rules get four
+    /// times as much, shrinking rules none): a rule with more matches is banned for a few
+    /// iterations, and its limit doubles.
+    pub match_limit: usize,
 }
 
 impl SimplifySettings {
     /// Default limits for `pass`.
+    ///
+    /// Pass 1 works on the model's own outputs (tens to a few thousand nodes); it needs
+    /// five to seven iterations to carry a division by `u` down to a `sin(k·u)` and fold it
+    /// into `sinc`, and ten leave room for other spellings. Pass 2 works on whole kernels
+    /// (up to ~10⁴ nodes) where the gains come from the first few iterations (folding,
+    /// factoring, sharing) and later ones mostly grow the e-graph. The node limits keep
+    /// either pass on the 3R arm's kernels well under a second in a release build.
     pub fn for_pass(pass: Pass) -> Self {
-        SimplifySettings {
-            pass,
-            node_limit: 20_000,
-            iter_limit: 8,
+        match pass {
+            Pass::ModelOutputs => SimplifySettings {
+                pass,
+                node_limit: 30_000,
+                growth_limit: 40,
+                iter_limit: 10,
+                cleanup_iter_limit: 3,
+                match_limit: 1_000,
+            },
+            Pass::Kernel => SimplifySettings {
+                pass,
+                node_limit: 60_000,
+                growth_limit: 10,
+                iter_limit: 6,
+                cleanup_iter_limit: 1,
+                match_limit: 1_000,
+            },
         }
     }
+
+    /// The e-node limit for an input of `input_nodes` e-nodes.
+    pub fn node_budget(&self, input_nodes: usize) -> usize {
+        self.node_limit
+            .min(self.growth_limit.saturating_mul(input_nodes.max(1)))
+    }
+}
+
+/// Why saturation stopped.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum Stop {
+    /// No rule changed the e-graph.
+    Saturated,
+    /// [`SimplifySettings::iter_limit`] reached.
+    IterationLimit,
+    /// [`SimplifySettings::node_limit`] reached.
+    NodeLimit,
+    /// No rewriting was attempted (nothing to simplify).
+    #[default]
+    NotRun,
 }
 
 /// What one run did.
@@ -47,23 +133,176 @@ pub struct SimplifyStats {
     pub ops_before: usize,
     /// Operations reachable from the returned roots.
     pub ops_after: usize,
+    /// Weighted flops (see [`cost`]) before.
+    pub flops_before: f64,
+    /// Weighted flops after.
+    pub flops_after: f64,
+    /// Operations that may be singular (divisions by, and negative powers of, something not
+    /// provably nonzero) before.
+    pub singular_before: u64,
+    /// The same after.
+    pub singular_after: u64,
+    /// E-nodes when saturation stopped.
+    pub egraph_nodes: usize,
+    /// E-classes when saturation stopped.
+    pub egraph_classes: usize,
+    /// Rewrite iterations run.
+    pub iterations: usize,
+    /// Why saturation stopped.
+    pub stop: Stop,
+    /// The extracted form was not cheaper than the input, which was returned unchanged.
+    pub kept_input: bool,
 }
 
 /// Simplifies the expressions `roots` of `graph`, adding the simplified nodes to `graph`,
 /// and returns the new roots (same order) with statistics. Every returned root is equal to
-/// the corresponding input root as a real function wherever the input is finite.
+/// the corresponding input root as a real function wherever the input is finite (and may
+/// be finite where the input is not: removable singularities are removed).
+///
+/// The result never costs more than the input by the [`cost`] model (weighted flops plus
+/// penalties for possibly singular operations, shared nodes counted once): if extraction
+/// does not find a form at least as cheap, the input roots are returned.
 pub fn simplify(
     graph: &mut Graph,
     roots: &[NodeId],
     settings: &SimplifySettings,
 ) -> (Vec<NodeId>, SimplifyStats) {
-    let _ = settings;
-    let ops = graph.op_count(roots);
-    (
-        roots.to_vec(),
-        SimplifyStats {
-            ops_before: ops,
-            ops_after: ops,
-        },
-    )
+    simplify_with(graph, roots, settings, rules::RuleSet::of(settings.pass))
+}
+
+/// [`simplify`] with an explicit rule set.
+fn simplify_with(
+    graph: &mut Graph,
+    roots: &[NodeId],
+    settings: &SimplifySettings,
+    rule_set: &rules::RuleSet,
+) -> (Vec<NodeId>, SimplifyStats) {
+    let before = cost::graph_cost(graph, roots);
+    let mut stats = SimplifyStats {
+        ops_before: graph.op_count(roots),
+        flops_before: before.flops(),
+        singular_before: before.singular,
+        ..SimplifyStats::default()
+    };
+    let keep_input = |mut stats: SimplifyStats| {
+        stats.ops_after = stats.ops_before;
+        stats.flops_after = stats.flops_before;
+        stats.singular_after = stats.singular_before;
+        (roots.to_vec(), stats)
+    };
+    if stats.ops_before == 0 {
+        return keep_input(stats);
+    }
+
+    // Graph -> e-graph: every reachable node once, children first.
+    let mut egraph: EGraph<Math, FactsAnalysis> = EGraph::new(FactsAnalysis);
+    let reachable = graph.reachable(roots);
+    let mut class_of: Vec<Option<Id>> = vec![None; graph.len()];
+    for &id in &reachable {
+        let node = Math::from_node(graph.node(id), |c| {
+            class_of[c.index()].expect("children come first")
+        });
+        class_of[id.index()] = Some(egraph.add(node));
+    }
+    egraph.rebuild();
+    let root_classes: Vec<Id> = roots
+        .iter()
+        .map(|r| class_of[r.index()].expect("root added"))
+        .collect();
+
+    let input_nodes = egraph.total_number_of_nodes();
+    let budget = settings.node_budget(input_nodes);
+
+    for (k, phase) in rule_set.phases.iter().enumerate() {
+        let runner = run(
+            egraph,
+            phase,
+            input_nodes,
+            budget,
+            settings.iter_limit,
+            settings,
+        );
+        stats.iterations += runner.iterations.len();
+        // The last phase's stop reason is the run's.
+        if k + 1 == rule_set.phases.len() || stats.stop == Stop::NotRun {
+            stats.stop = match runner.stop_reason {
+                Some(egg::StopReason::Saturated) => Stop::Saturated,
+                Some(egg::StopReason::NodeLimit(_)) => Stop::NodeLimit,
+                _ => Stop::IterationLimit,
+            };
+        }
+        egraph = runner.egraph;
+    }
+    if settings.cleanup_iter_limit > 0 && settings.iter_limit > 0 {
+        // Cleanup may exceed the saturation budget a little: it only folds and merges.
+        let runner = run(
+            egraph,
+            &rule_set.cleanup,
+            input_nodes,
+            budget + budget / 4,
+            settings.cleanup_iter_limit,
+            settings,
+        );
+        stats.iterations += runner.iterations.len();
+        egraph = runner.egraph;
+    }
+    stats.egraph_nodes = egraph.total_number_of_nodes();
+    stats.egraph_classes = egraph.number_of_classes();
+
+    // The input's own e-nodes, canonical, as a starting point of extraction.
+    let original: Vec<(Id, Math)> = reachable
+        .iter()
+        .map(|&id| {
+            let class = class_of[id.index()].expect("added");
+            let node = canonical(&egraph, graph.node(id), &class_of);
+            (class, node)
+        })
+        .collect();
+
+    let extracted = extract::extract(&egraph, &root_classes, &original, graph);
+    let after = cost::graph_cost(graph, &extracted.roots);
+    if after.total() > before.total() {
+        // Extraction judged the e-graph's facts, which can be sharper than the graph's;
+        // never hand back something the graph's own measure calls worse.
+        stats.kept_input = true;
+        return keep_input(stats);
+    }
+    stats.ops_after = graph.op_count(&extracted.roots);
+    stats.flops_after = after.flops();
+    stats.singular_after = after.singular;
+    (extracted.roots, stats)
+}
+
+/// Runs `rewrites` on `egraph` within the limits (no time limit).
+fn run(
+    egraph: EGraph<Math, FactsAnalysis>,
+    rules: &rules::Rules,
+    input_nodes: usize,
+    node_limit: usize,
+    iter_limit: usize,
+    settings: &SimplifySettings,
+) -> Runner<Math, FactsAnalysis, ()> {
+    // Match limits grow with the input, so that a large kernel's ordinary rules are not
+    // banned merely for having many (cheap) matches.
+    let base = settings.match_limit.max(input_nodes / 2);
+    let mut scheduler = BackoffScheduler::default().with_initial_match_limit(base);
+    for &(name, growth) in &rules.growth {
+        scheduler = match growth {
+            rules::Growth::Shrinks => scheduler.do_not_ban(name),
+            rules::Growth::Normalizes => scheduler.rule_match_limit(name, 4 * base),
+            rules::Growth::Grows | rules::Growth::Explores => scheduler,
+        };
+    }
+    Runner::<Math, FactsAnalysis, ()>::new(FactsAnalysis)
+        .with_egraph(egraph)
+        .with_node_limit(node_limit)
+        .with_iter_limit(iter_limit)
+        .with_time_limit(Duration::MAX)
+        .with_scheduler(scheduler)
+        .run(&rules.rewrites)
+}
+
+/// The canonical e-node of an IR node after saturation.
+fn canonical(egraph: &EGraph<Math, FactsAnalysis>, node: Node, class_of: &[Option<Id>]) -> Math {
+    Math::from_node(node, |c| egraph.find(class_of[c.index()].expect("added")))
 }
