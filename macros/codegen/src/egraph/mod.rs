@@ -96,7 +96,7 @@ impl SimplifySettings {
             },
             Pass::Kernel => SimplifySettings {
                 pass,
-                node_limit: 60_000,
+                node_limit: 40_000,
                 growth_limit: 10,
                 iter_limit: 6,
                 cleanup_iter_limit: 1,

@@ -88,6 +88,16 @@ fn eval_with_scale(g: &Graph, roots: &[NodeId], inputs: &Inputs<'_>) -> (Vec<f64
     (evaluate(g, roots, inputs), scale)
 }
 
+/// `id` displayed if it is small (the display unfolds shared subexpressions).
+fn show(g: &Graph, id: NodeId) -> String {
+    let ops = g.op_count(&[id]);
+    if ops <= 60 {
+        g.display(id).to_string()
+    } else {
+        format!("<{ops} operations>")
+    }
+}
+
 /// Checks that `new` equals `old` at `n` random points wherever `old` is finite.
 fn assert_same_function(g: &Graph, old: &[NodeId], new: &[NodeId], n: usize, seed: u64) {
     let mut rng = Rng(seed);
@@ -105,8 +115,8 @@ fn assert_same_function(g: &Graph, old: &[NodeId], new: &[NodeId], n: usize, see
                 "root {k}: {x} vs {y} at x={:?} u={:?}\nold: {}\nnew: {}",
                 point.x,
                 point.u,
-                g.display(old[k]),
-                g.display(new[k])
+                show(g, old[k]),
+                show(g, new[k])
             );
         }
     }
@@ -563,7 +573,18 @@ enum Spelling {
     Distributed,
     /// The division written as a product with `1/u₂` and `s·(u₀/u₂)`.
     Reciprocal,
+    /// `x + R·u` with the matrix entries of eq. (2.48), each divided by `u₂`, and the
+    /// lower-left entry spelled `(cos x₂ − cos(x₂ + τu₂))/u₂`.
+    Matrix,
 }
+
+const SPELLINGS: [Spelling; 5] = [
+    Spelling::Literal,
+    Spelling::Reordered,
+    Spelling::Distributed,
+    Spelling::Reciprocal,
+    Spelling::Matrix,
+];
 
 /// `[f0, f1, f2]` of the holonomic model in the given spelling.
 fn holonomic(g: &mut Graph, spelling: Spelling) -> Vec<NodeId> {
@@ -626,6 +647,17 @@ fn holonomic(g: &mut Graph, spelling: Spelling) -> Vec<NodeId> {
             let n1 = g.add(ncu0, su1);
             (g.add(t0, t1), g.mul(n1, inv))
         }
+        Spelling::Matrix => {
+            let r11 = g.div(s, u[2]);
+            let r12 = g.div(c, u[2]);
+            let cc = g.sub(cb, ca);
+            let r21 = g.div(cc, u[2]);
+            let a0 = g.mul(r11, u[0]);
+            let b0 = g.mul(r12, u[1]);
+            let a1 = g.mul(r21, u[0]);
+            let b1 = g.mul(r11, u[1]);
+            (g.add(a0, b0), g.add(a1, b1))
+        }
     };
     let f0 = g.add(x[0], q0);
     let f1 = g.add(x[1], q1);
@@ -666,12 +698,7 @@ fn rel_err(a: f64, b: f64) -> f64 {
 #[test]
 fn pass1_removes_the_holonomic_singularity_in_every_spelling() {
     let mut rng = Rng(31);
-    for spelling in [
-        Spelling::Literal,
-        Spelling::Reordered,
-        Spelling::Distributed,
-        Spelling::Reciprocal,
-    ] {
+    for spelling in SPELLINGS {
         let mut g = Graph::new();
         let f = holonomic(&mut g, spelling);
         let (r, stats) = simplify(&mut g, &f, &SimplifySettings::for_pass(Pass::ModelOutputs));
@@ -753,6 +780,68 @@ fn casadi_style_count(g: &Graph, roots: &[NodeId]) -> (usize, usize) {
     (ops, ops + leaves + roots.len())
 }
 
+/// The dynamics' Jacobian `[∂f/∂x | ∂f/∂u]` (structural non-zeros, row-major) and the upper
+/// triangle of the Hessian of `μᵀf` w.r.t. `(x, u)` (structural non-zeros), by the toy
+/// derivative; the zero pattern is that of `f` itself, so two equal `f`s give entries in
+/// the same order as long as their zero patterns agree.
+fn holonomic_derivatives(g: &mut Graph, f: &[NodeId]) -> (Vec<NodeId>, Vec<NodeId>) {
+    let vars: Vec<NodeId> = [0, 1, 2]
+        .map(Input::State)
+        .into_iter()
+        .chain([0, 1, 2].map(Input::Control))
+        .map(|i| g.input(i))
+        .collect();
+    let mut jac = Vec::new();
+    for &fi in f {
+        for &v in &vars {
+            let d = derivative(g, fi, v);
+            if !g.is_const(d, 0.0) {
+                jac.push(d);
+            }
+        }
+    }
+    let mut lag = g.constant(0.0);
+    for (i, &fi) in f.iter().enumerate() {
+        let mu = g.input(Input::DynamicsMultiplier(i as u32));
+        let t = g.mul(mu, fi);
+        lag = g.add(lag, t);
+    }
+    let grad: Vec<NodeId> = vars.iter().map(|&v| derivative(g, lag, v)).collect();
+    let mut hess = Vec::new();
+    for (j, &gj) in grad.iter().enumerate() {
+        for &vk in &vars[j..] {
+            let d = derivative(g, gj, vk);
+            if !g.is_const(d, 0.0) {
+                hess.push(d);
+            }
+        }
+    }
+    (jac, hess)
+}
+
+/// The hand-written smooth form of [`holonomic_sinc`] as a graph.
+fn holonomic_sinc_graph(g: &mut Graph) -> Vec<NodeId> {
+    let x: Vec<NodeId> = (0..3).map(|i| g.input(Input::State(i))).collect();
+    let u: Vec<NodeId> = (0..3).map(|i| g.input(Input::Control(i))).collect();
+    let half_tau = g.constant(0.5 * TAU);
+    let tau = g.constant(TAU);
+    let h = g.mul(half_tau, u[2]);
+    let m = g.add(x[2], h);
+    let sinc = g.unary(UnaryOp::Sinc, h);
+    let k = g.mul(tau, sinc);
+    let (sm, cm) = (g.unary(UnaryOp::Sin, m), g.unary(UnaryOp::Cos, m));
+    let a = g.mul(u[0], cm);
+    let b = g.mul(u[1], sm);
+    let d0 = g.sub(a, b);
+    let a = g.mul(u[0], sm);
+    let b = g.mul(u[1], cm);
+    let d1 = g.add(a, b);
+    let t0 = g.mul(k, d0);
+    let t1 = g.mul(k, d1);
+    let tu = g.mul(tau, u[2]);
+    vec![g.add(x[0], t0), g.add(x[1], t1), g.add(x[2], tu)]
+}
+
 /// Pass 1 → derivatives → pass 2 on the holonomic model: each kernel needs no more
 /// operations than CasADi 3.8's SX functions for the same maths (38, 76 and 160
 /// instructions for f, its Jacobian and the Hessian of μᵀf, inputs and outputs included).
@@ -765,47 +854,11 @@ fn holonomic_kernels_need_no_more_operations_than_casadi() {
         &f_lit,
         &SimplifySettings::for_pass(Pass::ModelOutputs),
     );
-    let vars: Vec<NodeId> = [0, 1, 2]
-        .map(Input::State)
-        .into_iter()
-        .chain([0, 1, 2].map(Input::Control))
-        .map(|i| g.input(i))
-        .collect();
-
-    // Dynamics kernel.
     let (fk, _) = simplify_kernel(&mut g, &f);
     let (f_ops, f_count) = casadi_style_count(&g, &fk);
-
-    // Jacobian kernel: structural non-zeros of [∂f/∂x | ∂f/∂u].
-    let mut jac = Vec::new();
-    for &fi in &f {
-        for &v in &vars {
-            let d = derivative(&mut g, fi, v);
-            if !g.is_const(d, 0.0) {
-                jac.push(d);
-            }
-        }
-    }
+    let (jac, hess) = holonomic_derivatives(&mut g, &f);
     let (jk, _) = simplify_kernel(&mut g, &jac);
     let (j_ops, j_count) = casadi_style_count(&g, &jk);
-
-    // Hessian of μᵀf, upper triangle, structural non-zeros.
-    let mut lag = g.constant(0.0);
-    for (i, &fi) in f.iter().enumerate() {
-        let mu = g.input(Input::DynamicsMultiplier(i as u32));
-        let t = g.mul(mu, fi);
-        lag = g.add(lag, t);
-    }
-    let grad: Vec<NodeId> = vars.iter().map(|&v| derivative(&mut g, lag, v)).collect();
-    let mut hess = Vec::new();
-    for (j, &gj) in grad.iter().enumerate() {
-        for &vk in &vars[j..] {
-            let d = derivative(&mut g, gj, vk);
-            if !g.is_const(d, 0.0) {
-                hess.push(d);
-            }
-        }
-    }
     let (hk, hstats) = simplify_kernel(&mut g, &hess);
     let (h_ops, h_count) = casadi_style_count(&g, &hk);
     println!(
@@ -818,24 +871,69 @@ fn holonomic_kernels_need_no_more_operations_than_casadi() {
     assert!(f_count <= 38, "dynamics: {f_count}");
     assert!(j_count <= 76, "jacobian: {j_count}");
     assert!(h_count <= 160, "hessian: {h_count}");
-
-    // The kernels agree with the unsimplified derivatives, and are finite at u₂ = 0.
     assert_same_function(&g, &jac, &jk, 30, 5);
     assert_same_function(&g, &hess, &hk, 30, 6);
-    let x = [0.3, -0.2, 1.1];
-    let u = [0.7, -1.3, 0.0];
-    let mu = [0.4, -0.9, 1.7];
-    let inputs = Inputs {
-        x: &x,
-        u: &u,
-        mu: &mu,
-        ..Default::default()
-    };
-    for v in evaluate(&g, &jk, &inputs)
-        .into_iter()
-        .chain(evaluate(&g, &hk, &inputs))
-    {
-        assert!(v.is_finite());
+}
+
+/// The derivative kernels of the literal model (pass 1 → derivatives → pass 2) equal those
+/// of the hand-written sinc form at and around `u₂ = 0` (1e-12 relative), and those of the
+/// literal form away from it.
+#[test]
+fn holonomic_derivative_kernels_are_smooth_at_zero_angular_speed() {
+    let mut g = Graph::new();
+    let f_lit = holonomic(&mut g, Spelling::Literal);
+    let (f, _) = simplify(
+        &mut g,
+        &f_lit,
+        &SimplifySettings::for_pass(Pass::ModelOutputs),
+    );
+    let (jac, hess) = holonomic_derivatives(&mut g, &f);
+    let (jk, _) = simplify_kernel(&mut g, &jac);
+    let (hk, _) = simplify_kernel(&mut g, &hess);
+    let smooth = holonomic_sinc_graph(&mut g);
+    let (sj, sh) = holonomic_derivatives(&mut g, &smooth);
+    let (lj, lh) = holonomic_derivatives(&mut g, &f_lit);
+    assert_eq!((jk.len(), hk.len()), (sj.len(), sh.len()));
+    let mut rng = Rng(17);
+    for _ in 0..20 {
+        let x: Vec<f64> = (0..3).map(|_| rng.uniform(-4.0, 4.0)).collect();
+        let mut u: Vec<f64> = (0..3).map(|_| rng.uniform(-3.0, 3.0)).collect();
+        let mu: Vec<f64> = (0..3).map(|_| rng.uniform(-2.0, 2.0)).collect();
+        for d in [0.0, 1e-9, -1e-9, 1e-4, -1e-4] {
+            u[2] = d;
+            let inputs = Inputs {
+                x: &x,
+                u: &u,
+                mu: &mu,
+                ..Default::default()
+            };
+            let ours = evaluate(&g, &[jk.clone(), hk.clone()].concat(), &inputs);
+            let oracle = evaluate(&g, &[sj.clone(), sh.clone()].concat(), &inputs);
+            for (k, (a, b)) in ours.iter().zip(&oracle).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-12 * b.abs().max(1e-3),
+                    "entry {k} at u2={d}: {a} vs sinc form {b}"
+                );
+            }
+        }
+        // Away from 0 the literal derivatives are accurate enough to compare.
+        u[2] = rng.uniform(0.5, 3.0);
+        let inputs = Inputs {
+            x: &x,
+            u: &u,
+            mu: &mu,
+            ..Default::default()
+        };
+        let ours = evaluate(&g, &[jk.clone(), hk.clone()].concat(), &inputs);
+        let literal = evaluate(&g, &[lj.clone(), lh.clone()].concat(), &inputs);
+        assert_eq!(ours.len(), literal.len());
+        for (k, (a, b)) in ours.iter().zip(&literal).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                "entry {k} at u2={}: {a} vs literal {b}",
+                u[2]
+            );
+        }
     }
 }
 
@@ -849,9 +947,8 @@ fn fingerprint(g: &Graph, roots: &[NodeId]) -> String {
     for id in &reach {
         out.push_str(&format!("{:?}={:?};", id, g.node(*id)));
     }
-    for r in roots {
-        out.push_str(&format!("root {}\n", g.display(*r)));
-    }
+    // Roots by id (displaying them would unfold shared subexpressions).
+    out.push_str(&format!("roots {roots:?}"));
     out
 }
 
@@ -1079,11 +1176,36 @@ fn arm_cost_kernel(g: &mut Graph) -> Vec<NodeId> {
     roots
 }
 
-/// Pass 2 on the arm's cost kernel and on random DAGs of 2k-10k nodes: sizes and times.
+/// Pass 1 on the arm's outputs, pass 2 on its cost kernel and on random DAGs of 2k-10k
+/// nodes: sizes and times.
 /// Run with `cargo test --release -p nmpc-codegen -- --ignored --nocapture pass2_sizes`.
 #[test]
 #[ignore = "measurement: run in release with --nocapture"]
 fn pass2_sizes_and_times() {
+    // Pass 1 on the arm's own outputs (the torques and the stage cost).
+    let mut g = Graph::new();
+    let mut outputs = rnea_torques(&mut g);
+    let squares: Vec<NodeId> = outputs.iter().map(|&t| g.mul(t, t)).collect();
+    let cost = g.sum(squares);
+    outputs.push(cost);
+    let t = std::time::Instant::now();
+    let (r, stats) = simplify(
+        &mut g,
+        &outputs,
+        &SimplifySettings::for_pass(Pass::ModelOutputs),
+    );
+    println!(
+        "arm outputs, pass 1: {} -> {} ops, flops {} -> {}, e-graph {} nodes, {} iterations, {:?}, {:?}",
+        stats.ops_before,
+        stats.ops_after,
+        stats.flops_before,
+        stats.flops_after,
+        stats.egraph_nodes,
+        stats.iterations,
+        stats.stop,
+        t.elapsed()
+    );
+    assert_same_function(&g, &outputs, &r, 5, 78);
     let mut g = Graph::new();
     let roots = arm_cost_kernel(&mut g);
     let t = std::time::Instant::now();
@@ -1162,4 +1284,32 @@ fn rule_family_ablation_on_the_arm_kernel() {
             t.elapsed()
         );
     }
+}
+
+/// Prints a digest of pass 1 and pass 2 results on the holonomic model, random DAGs and the
+/// arm kernel, to compare across processes (run it twice, alone and with the whole suite in
+/// parallel so that symbol interning happens in another order, and diff the output).
+#[test]
+#[ignore = "determinism across processes: compare the printed digests of two runs"]
+fn digest_for_cross_process_comparison() {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let mut g = Graph::new();
+    let f = holonomic(&mut g, Spelling::Literal);
+    let (f1, _) = simplify(&mut g, &f, &SimplifySettings::for_pass(Pass::ModelOutputs));
+    let (jac, hess) = holonomic_derivatives(&mut g, &f1);
+    let (k, _) = simplify_kernel(&mut g, &[jac, hess].concat());
+    fingerprint(&g, &k).hash(&mut h);
+    let mut g = Graph::new();
+    let roots = arm_cost_kernel(&mut g);
+    let (r, _) = simplify_kernel(&mut g, &roots);
+    fingerprint(&g, &r).hash(&mut h);
+    let mut g = Graph::new();
+    let mut rng = Rng(3);
+    let roots = random_dag(&mut g, &mut rng, 2_000, 200);
+    for pass in [Pass::ModelOutputs, Pass::Kernel] {
+        let (r, _) = simplify(&mut g, &roots, &SimplifySettings::for_pass(pass));
+        fingerprint(&g, &r).hash(&mut h);
+    }
+    println!("digest {:016x}", h.finish());
 }
