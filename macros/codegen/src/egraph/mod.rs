@@ -49,11 +49,15 @@ pub enum Pass {
 }
 
 /// Limits of one run. Saturation stops at whichever limit is hit first; there is no
-/// wall-clock limit, so the result is deterministic.
+/// wall-clock limit, so the result is deterministic. Every value is valid (a zero limit
+/// only means that nothing is rewritten).
 ///
-/// A run has two phases: *saturation* with every rule of the pass, then *cleanup* with the
-/// shrinking rules only (folding, cancelling, factoring, normal forms), so that what the
-/// last saturation iteration created is also normalised before extraction.
+/// A run has phases: *saturation* (pass 1 first without the exploring rules, then with all
+/// of them; pass 2 with all of them at once), then *cleanup* with the shrinking and
+/// normalising rules only (folding, cancelling, factoring, normal forms), so that what the
+/// last saturation iteration created is also normalised before extraction. All phases
+/// share one node budget ([`SimplifySettings::node_budget`]; cleanup may exceed it by a
+/// quarter).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SimplifySettings {
     /// Which pass.
@@ -64,7 +68,8 @@ pub struct SimplifySettings {
     /// Maximum e-nodes per e-node of the input: the e-graph stops growing at
     /// `min(node_limit, growth_limit · input e-nodes)`, so that small inputs stay cheap.
     pub growth_limit: usize,
-    /// Maximum number of saturation iterations (`0`: no rewriting, extraction only).
+    /// Maximum number of iterations of each saturation phase (`0`: no rewriting,
+    /// extraction only).
     pub iter_limit: usize,
     /// Maximum number of cleanup iterations after saturation.
     pub cleanup_iter_limit: usize,
@@ -80,10 +85,12 @@ impl SimplifySettings {
     ///
     /// Pass 1 works on the model's own outputs (tens to a few thousand nodes); it needs
     /// five to seven iterations to carry a division by `u` down to a `sin(k·u)` and fold it
-    /// into `sinc`, and ten leave room for other spellings. Pass 2 works on whole kernels
-    /// (up to ~10⁴ nodes) where the gains come from the first few iterations (folding,
-    /// factoring, sharing) and later ones mostly grow the e-graph. The node limits keep
-    /// either pass on the 3R arm's kernels well under a second in a release build.
+    /// into `sinc`, ten leave room for other spellings, and a growth limit of 40 keeps a
+    /// small model at about a thousand e-nodes. Pass 2 works on whole kernels (up to ~10⁴
+    /// nodes) where the gains come from the first few iterations (folding, factoring,
+    /// sharing) and later ones mostly grow the e-graph; 40 000 e-nodes keep a
+    /// 7 000-operation kernel near half a second and the 3R arm's cost Hessian (1 800
+    /// operations) near a quarter of a second in a release build.
     pub fn for_pass(pass: Pass) -> Self {
         match pass {
             Pass::ModelOutputs => SimplifySettings {

@@ -771,6 +771,115 @@ fn pass1_removes_the_holonomic_singularity_in_every_spelling() {
     }
 }
 
+/// The same rewrite on another model of the family: the exact discretisation of a unicycle,
+/// `x⁺ = x + (v/ω)(sin(θ + ωτ) − sin θ)`, `y⁺ = y − (v/ω)(cos(θ + ωτ) − cos θ)`, whose
+/// limit at `ω = 0` is `x + vτ cos θ`, `y + vτ sin θ`.
+#[test]
+fn pass1_removes_the_unicycle_singularity() {
+    let mut g = Graph::new();
+    let (x, y, th) = (
+        g.input(Input::State(0)),
+        g.input(Input::State(1)),
+        g.input(Input::State(2)),
+    );
+    let (v, w) = (g.input(Input::Control(0)), g.input(Input::Control(1)));
+    let tau = g.constant(TAU);
+    let wt = g.mul(w, tau);
+    let a = g.add(th, wt);
+    let (sa, sb) = (g.unary(UnaryOp::Sin, a), g.unary(UnaryOp::Sin, th));
+    let (ca, cb) = (g.unary(UnaryOp::Cos, a), g.unary(UnaryOp::Cos, th));
+    let r = g.div(v, w);
+    let ds = g.sub(sa, sb);
+    let dc = g.sub(ca, cb);
+    let t0 = g.mul(r, ds);
+    let t1 = g.mul(r, dc);
+    let f = vec![g.add(x, t0), g.sub(y, t1), a];
+    let (out, stats) = simplify(&mut g, &f, &SimplifySettings::for_pass(Pass::ModelOutputs));
+    assert_eq!(stats.singular_after, 0, "{}", show(&g, out[0]));
+    let mut rng = Rng(23);
+    for _ in 0..20 {
+        let xs: Vec<f64> = (0..3).map(|_| rng.uniform(-3.0, 3.0)).collect();
+        let us = [rng.uniform(-2.0, 2.0), 0.0];
+        let got = evaluate(
+            &g,
+            &out,
+            &Inputs {
+                x: &xs,
+                u: &us,
+                ..Default::default()
+            },
+        );
+        let want = [
+            xs[0] + us[0] * TAU * xs[2].cos(),
+            xs[1] + us[0] * TAU * xs[2].sin(),
+        ];
+        for k in 0..2 {
+            assert!(
+                rel_err(got[k], want[k]) <= 1e-12,
+                "{} vs {}",
+                got[k],
+                want[k]
+            );
+        }
+    }
+    assert_same_function(&g, &f, &out, 30, 24);
+}
+
+/// Other members of the family: the difference of sines with its angle sum already
+/// expanded, `(sin x cos h + cos x sin h − sin x)/u → τ cos x`, and `(1 − cos h)/u → 0`
+/// (with `h = τu`), both at `u = 0` and next to it.
+#[test]
+fn pass1_removes_expanded_and_cosine_singularities() {
+    let mut g = Graph::new();
+    let x = g.input(Input::State(2));
+    let u = g.input(Input::Control(2));
+    let tau = g.constant(TAU);
+    let h = g.mul(tau, u);
+    let (sx, cx) = (g.unary(UnaryOp::Sin, x), g.unary(UnaryOp::Cos, x));
+    let (sh, ch) = (g.unary(UnaryOp::Sin, h), g.unary(UnaryOp::Cos, h));
+    let a = g.mul(sx, ch);
+    let b = g.mul(cx, sh);
+    let ab = g.add(a, b);
+    let s = g.sub(ab, sx);
+    let q = g.div(s, u);
+    let one = g.constant(1.0);
+    let omc = g.sub(one, ch);
+    let q2 = g.div(omc, u);
+    let (out, stats) = simplify(
+        &mut g,
+        &[q, q2],
+        &SimplifySettings::for_pass(Pass::ModelOutputs),
+    );
+    assert_eq!(stats.singular_after, 0, "{}", show(&g, out[0]));
+    let mut rng = Rng(29);
+    for _ in 0..20 {
+        let xs = [0.0, 0.0, rng.uniform(-3.0, 3.0)];
+        for d in [0.0, 1e-9, -1e-9, 1e-4, -1e-4] {
+            let us = [0.0, 0.0, d];
+            let got = evaluate(
+                &g,
+                &out,
+                &Inputs {
+                    x: &xs,
+                    u: &us,
+                    ..Default::default()
+                },
+            );
+            // Closed forms: (sin(x + h) − sin x)/u and (1 − cos h)/u = τ·sin(h/2)·sinc(h/2).
+            let hh = 0.5 * TAU * d;
+            let want0 = TAU * nmpc_special::sinc(hh) * (xs[2] + hh).cos();
+            let want1 = TAU * hh.sin() * nmpc_special::sinc(hh);
+            assert!(rel_err(got[0], want0) <= 1e-12, "{} vs {want0}", got[0]);
+            assert!(
+                (got[1] - want1).abs() <= 1e-12 * want1.abs().max(1e-300),
+                "{} vs {want1}",
+                got[1]
+            );
+        }
+    }
+    assert_same_function(&g, &[q, q2], &out, 30, 30);
+}
+
 /// Counts in CasADi's style: operations, plus distinct constants, inputs read and outputs
 /// (CasADi counts `OP_CONST`, `OP_INPUT` and `OP_OUTPUT` instructions too).
 fn casadi_style_count(g: &Graph, roots: &[NodeId]) -> (usize, usize) {
