@@ -1422,3 +1422,174 @@ fn digest_for_cross_process_comparison() {
     }
     println!("digest {:016x}", h.finish());
 }
+
+// ---------------------------------------------------------------------------------------
+// The fixture models through the front end (the DAGs the pipeline really produces).
+
+/// The fixture `src` as `pub mod name { … }` with kernel attributes added, read by the
+/// front end.
+fn fixture(src: &str, name: &str, roles: &[(&str, &str)]) -> crate::ir::ModelIr {
+    use syn::parse::Parser;
+    let file: syn::File = syn::parse_str(src).expect("the fixture parses");
+    let mut items = file.items;
+    for (func, attr) in roles {
+        let attrs = syn::Attribute::parse_outer
+            .parse_str(&format!("#[{attr}]"))
+            .expect("attribute");
+        for item in &mut items {
+            if let syn::Item::Fn(f) = item {
+                if f.sig.ident == func {
+                    f.attrs.extend(attrs.clone());
+                }
+            }
+        }
+    }
+    let mut m: syn::ItemMod = syn::parse_str(&format!("pub mod {name} {{}}")).expect("module");
+    m.content.as_mut().expect("inline module").1 = items;
+    crate::front::parse_model(&m).unwrap_or_else(|e| panic!("fixture {name}: {e}"))
+}
+
+const HOLONOMIC_FIXTURE: &str = include_str!("../../tests/fixtures/holonomic.rs");
+const NEWTON_EULER_FIXTURE: &str = include_str!("../../tests/fixtures/newton_euler.rs");
+
+/// The holonomic model as the front end reads it: pass 1 makes the dynamics finite at
+/// `u₂ = 0` with the closed-form limit, and leaves the other outputs' values alone.
+#[test]
+fn front_end_holonomic_model_is_finite_after_pass1() {
+    let mut ir = fixture(
+        HOLONOMIC_FIXTURE,
+        "holonomic",
+        &[
+            ("f", "dynamics(discrete)"),
+            ("l", "stage_cost"),
+            ("wheels", "path_constraint"),
+        ],
+    );
+    let mut outputs = ir.dynamics.clone();
+    outputs.push(ir.stage_cost);
+    outputs.extend(&ir.path_constraints);
+    let (r, stats) = simplify(
+        &mut ir.graph,
+        &outputs,
+        &SimplifySettings::for_pass(Pass::ModelOutputs),
+    );
+    assert_eq!(stats.singular_after, 0);
+    assert_same_function(&ir.graph, &outputs, &r, 30, 41);
+    let mut rng = Rng(43);
+    for _ in 0..20 {
+        let x: Vec<f64> = (0..3).map(|_| rng.uniform(-4.0, 4.0)).collect();
+        let u = [rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), 0.0];
+        let v = evaluate(
+            &ir.graph,
+            &r[..3],
+            &Inputs {
+                x: &x,
+                u: &u,
+                ..Default::default()
+            },
+        );
+        let limit = holonomic_limit(&x, &u);
+        for k in 0..3 {
+            assert!(
+                rel_err(v[k], limit[k]) <= 1e-12,
+                "f{k}: {} vs {}",
+                v[k],
+                limit[k]
+            );
+        }
+    }
+}
+
+/// Pass 1 and pass 2 on the fixture models' kernels (dynamics, its Jacobian, the Hessian of
+/// `σℓ + μᵀf`, by the toy derivative): operation counts and times.
+/// Run with `cargo test --release -p nmpc-codegen -- --ignored --nocapture fixture_kernels`.
+#[test]
+#[ignore = "measurement: run in release with --nocapture"]
+fn fixture_kernels_sizes_and_times() {
+    let models = [
+        (
+            "holonomic",
+            fixture(
+                HOLONOMIC_FIXTURE,
+                "holonomic",
+                &[("f", "dynamics(discrete)"), ("l", "stage_cost")],
+            ),
+        ),
+        (
+            "newton_euler",
+            fixture(
+                NEWTON_EULER_FIXTURE,
+                "newton_euler",
+                &[("f", "dynamics(discrete)"), ("l", "stage_cost")],
+            ),
+        ),
+    ];
+    for (name, mut ir) in models {
+        let g = &mut ir.graph;
+        let mut outputs = ir.dynamics.clone();
+        outputs.push(ir.stage_cost);
+        let t = std::time::Instant::now();
+        let (r, s1) = simplify(g, &outputs, &SimplifySettings::for_pass(Pass::ModelOutputs));
+        println!(
+            "{name} pass 1: {} -> {} ops, {:?} ({} e-nodes)",
+            s1.ops_before,
+            s1.ops_after,
+            t.elapsed(),
+            s1.egraph_nodes
+        );
+        let (f, l) = (r[..ir.dims.nx].to_vec(), r[ir.dims.nx]);
+        let vars: Vec<NodeId> = (0..ir.dims.nx as u32)
+            .map(Input::State)
+            .chain((0..ir.dims.nu as u32).map(Input::Control))
+            .map(|i| g.input(i))
+            .collect();
+        let mut jac = Vec::new();
+        for &fi in &f {
+            for &v in &vars {
+                let d = derivative(g, fi, v);
+                if !g.is_const(d, 0.0) {
+                    jac.push(d);
+                }
+            }
+        }
+        let sigma = g.input(Input::Sigma);
+        let mut lag = g.mul(sigma, l);
+        for (i, &fi) in f.iter().enumerate() {
+            let mu = g.input(Input::DynamicsMultiplier(i as u32));
+            let t = g.mul(mu, fi);
+            lag = g.add(lag, t);
+        }
+        let grad: Vec<NodeId> = vars.iter().map(|&v| derivative(g, lag, v)).collect();
+        let mut hess = Vec::new();
+        for (j, &gj) in grad.iter().enumerate() {
+            for &vk in &vars[j..] {
+                let d = derivative(g, gj, vk);
+                if !g.is_const(d, 0.0) {
+                    hess.push(d);
+                }
+            }
+        }
+        for (kernel, roots) in [
+            ("dynamics", f.clone()),
+            ("jacobian", jac),
+            ("hessian", hess),
+        ] {
+            let t = std::time::Instant::now();
+            let (out, s) = simplify_kernel(g, &roots);
+            let el = t.elapsed();
+            let (ops, casadi) = casadi_style_count(g, &out);
+            println!(
+                "{name} {kernel}: {} roots, {} -> {ops} ops ({casadi} CasADi-style), \
+                 flops {} -> {}, {} e-nodes, {} iterations, {:?}, {el:?}",
+                roots.len(),
+                s.ops_before,
+                s.flops_before,
+                s.flops_after,
+                s.egraph_nodes,
+                s.iterations,
+                s.stop
+            );
+            assert_same_function(g, &roots, &out, 3, 44);
+        }
+    }
+}
