@@ -7,20 +7,24 @@
 //! is not (that is how removable singularities disappear: `sin(k·u)/u → k·sinc(k·u)`),
 //! but `r` never divides by anything `l` does not already divide by, nor adds any other
 //! singularity. So there is no `√(x²) = x` (it is `|x|`), and `exp(ln x) = x` only when
-//! the analysis proves `x > 0`. A property test (`tests::every_rule_preserves_values`)
+//! the analysis proves `x > 0`. A property test
+//! (`tests::every_rule_preserves_values_where_its_left_side_is_finite`)
 //! checks each rule numerically at random points.
 //!
 //! A rule whose right side is finite on a larger set than its left side must have a left
-//! side whose [`Facts`](super::facts::Facts) claim nothing on that extension (see the
+//! side whose [`Facts`] claim nothing on that extension (see the
 //! `facts` module), so that an e-class never carries a claim that is false for one of its
 //! members. That is why `(√a)² → a` needs `a ≥ 0` as a condition.
 //!
 //! # Bounded saturation
-//! Rules are tagged as *shrinking* (their right side is smaller, or they only fold and
-//! cancel: never banned by the scheduler) or *growing* (they add structure: angle-sum
-//! expansion, distribution, pushing divisions into sums; limited by egg's
-//! `BackoffScheduler`). Full associativity is deliberately absent: reassociation happens
-//! only where it brings constants together or exposes a common factor one level deep.
+//! Each rule has a scheduling class ([`Growth`]): *shrinking* rules (the right side has
+//! fewer operations, checked by a test) are never banned; *normalising* rules (negations
+//! outwards, constants together) get a generous match limit; *growing* (directed) and
+//! *exploring* (undirected) rules are limited by egg's `BackoffScheduler`, and pass 1 runs
+//! the exploring ones only after a directed phase. Full associativity of sums is
+//! deliberately absent (it blows up past ~10 terms): sums reassociate only to bring
+//! constants together or to expose a common factor one level deep. Products, which are
+//! short, regroup freely.
 //!
 //! # Commutativity
 //! Commutative e-nodes are stored with sorted children (see `lang`), so a pattern is
@@ -896,7 +900,7 @@ fn needed_variants(
 
 /// Compiled egg rewrites, with each rewrite's scheduling class.
 pub struct Rules {
-    /// The rewrites (one per commutative variant of each rule, plus [`MergePowers`]).
+    /// The rewrites (one per commutative variant of each rule, plus the power-merging rule).
     pub rewrites: Vec<Rw>,
     /// The class of each rewrite, by name.
     pub growth: Vec<(Symbol, Growth)>,
@@ -946,7 +950,7 @@ impl RuleSet {
     }
 }
 
-/// Compiles `specs` (plus [`MergePowers`]) into egg rewrites.
+/// Compiles `specs` (plus the power-merging rule) into egg rewrites.
 pub fn build(specs: &[Spec]) -> Rules {
     let mut rewrites = Vec::new();
     let mut growth = Vec::new();
