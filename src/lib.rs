@@ -12,5 +12,9 @@ pub use nmpc_runtime::*;
 /// The attribute and the runtime types a model file and a controller need.
 pub mod prelude {
     pub use nmpc_macros::nmpc_model;
-    pub use nmpc_runtime::{Model, Sparsity, TimeDomain};
+    pub use nmpc_runtime::{
+        simulate, simulate_with_plant, ClarabelQp, ClosedLoopRecord, Model, Ocp, OcpError,
+        RiccatiQp, Simulation, Solution, SolveError, SolveStatus, Sparsity, Sqp, SqpMode,
+        SqpSettings, TimeDomain,
+    };
 }
