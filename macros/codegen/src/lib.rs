@@ -16,9 +16,15 @@
 //! CLI calls the same functions on a source file.
 #![warn(missing_docs)]
 
+pub mod diff;
+pub mod discretize;
 pub mod egraph;
+pub mod emit;
 pub mod ir;
+pub mod kernels;
+pub mod lower;
 pub mod options;
+pub mod pipeline;
 
 pub use options::Options;
 

@@ -1,0 +1,181 @@
+//! One model, three evaluations: every test model is written once, generic over [`Real`],
+//! and evaluated symbolically (building the `ModelIr` the pipeline differentiates), in `f64`,
+//! and with num-dual's hyper-dual numbers (the independent derivative oracle).
+
+use std::cell::RefCell;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use nmpc_codegen::ir::{BinaryOp, Graph, Input, NodeId, UnaryOp};
+use num_dual::DualNum;
+
+/// The scalar operations the test models use.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// A constant.
+    fn c(v: f64) -> Self;
+    /// `sin`
+    fn sin(self) -> Self;
+    /// `cos`
+    fn cos(self) -> Self;
+    /// `exp`
+    fn exp(self) -> Self;
+    /// `ln`
+    fn ln(self) -> Self;
+    /// `sqrt`
+    fn sqrt(self) -> Self;
+    /// `tanh`
+    fn tanh(self) -> Self;
+    /// `powi`
+    fn powi(self, n: i32) -> Self;
+    /// `atan2`
+    fn atan2(self, other: Self) -> Self;
+    /// `hypot`
+    fn hypot(self, other: Self) -> Self;
+    /// `sin(a)/a`
+    fn sinc(self) -> Self;
+}
+
+impl<D: DualNum<Primitive = f64> + Copy> Real for D {
+    fn c(v: f64) -> Self {
+        D::from(v)
+    }
+    fn sin(self) -> Self {
+        DualNum::sin(&self)
+    }
+    fn cos(self) -> Self {
+        DualNum::cos(&self)
+    }
+    fn exp(self) -> Self {
+        DualNum::exp(&self)
+    }
+    fn ln(self) -> Self {
+        DualNum::ln(&self)
+    }
+    fn sqrt(self) -> Self {
+        DualNum::sqrt(&self)
+    }
+    fn tanh(self) -> Self {
+        DualNum::tanh(&self)
+    }
+    fn powi(self, n: i32) -> Self {
+        DualNum::powi(&self, n)
+    }
+    fn atan2(self, other: Self) -> Self {
+        DualNum::atan2(&self, other)
+    }
+    fn hypot(self, other: Self) -> Self {
+        DualNum::sqrt(&(self * self + other * other))
+    }
+    fn sinc(self) -> Self {
+        // The spherical Bessel function j0 is sin(z)/z, with its limit at 0.
+        DualNum::sph_j0(&self)
+    }
+}
+
+thread_local! {
+    static GRAPH: RefCell<Graph> = RefCell::new(Graph::new());
+}
+
+fn with<R>(f: impl FnOnce(&mut Graph) -> R) -> R {
+    GRAPH.with(|g| f(&mut g.borrow_mut()))
+}
+
+/// A symbolic scalar: a node of the thread's current graph.
+#[derive(Clone, Copy, Debug)]
+pub struct S(pub NodeId);
+
+impl S {
+    /// An input leaf.
+    pub fn input(i: Input) -> S {
+        S(with(|g| g.input(i)))
+    }
+    fn un(self, op: UnaryOp) -> S {
+        S(with(|g| g.unary(op, self.0)))
+    }
+    fn bin(self, op: BinaryOp, o: S) -> S {
+        S(with(|g| g.binary(op, self.0, o.0)))
+    }
+}
+
+/// Starts a fresh graph for the current thread.
+pub fn reset_graph() {
+    with(|g| *g = Graph::new());
+}
+
+/// Takes the current thread's graph (leaving an empty one).
+pub fn take_graph() -> Graph {
+    with(std::mem::take)
+}
+
+impl Add for S {
+    type Output = S;
+    fn add(self, o: S) -> S {
+        self.bin(BinaryOp::Add, o)
+    }
+}
+impl Sub for S {
+    type Output = S;
+    fn sub(self, o: S) -> S {
+        self.bin(BinaryOp::Sub, o)
+    }
+}
+impl Mul for S {
+    type Output = S;
+    fn mul(self, o: S) -> S {
+        self.bin(BinaryOp::Mul, o)
+    }
+}
+impl Div for S {
+    type Output = S;
+    fn div(self, o: S) -> S {
+        self.bin(BinaryOp::Div, o)
+    }
+}
+impl Neg for S {
+    type Output = S;
+    fn neg(self) -> S {
+        self.un(UnaryOp::Neg)
+    }
+}
+
+impl Real for S {
+    fn c(v: f64) -> Self {
+        S(with(|g| g.constant(v)))
+    }
+    fn sin(self) -> Self {
+        self.un(UnaryOp::Sin)
+    }
+    fn cos(self) -> Self {
+        self.un(UnaryOp::Cos)
+    }
+    fn exp(self) -> Self {
+        self.un(UnaryOp::Exp)
+    }
+    fn ln(self) -> Self {
+        self.un(UnaryOp::Ln)
+    }
+    fn sqrt(self) -> Self {
+        self.un(UnaryOp::Sqrt)
+    }
+    fn tanh(self) -> Self {
+        self.un(UnaryOp::Tanh)
+    }
+    fn powi(self, n: i32) -> Self {
+        self.un(UnaryOp::Powi(n))
+    }
+    fn atan2(self, other: Self) -> Self {
+        self.bin(BinaryOp::Atan2, other)
+    }
+    fn hypot(self, other: Self) -> Self {
+        self.bin(BinaryOp::Hypot, other)
+    }
+    fn sinc(self) -> Self {
+        self.un(UnaryOp::Sinc)
+    }
+}
