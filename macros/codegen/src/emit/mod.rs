@@ -36,6 +36,7 @@ fn allows() -> TokenStream {
     quote! {
         #[allow(
             unknown_lints,
+            renamed_and_removed_lints,
             unused_variables,
             unused_parens,
             non_snake_case,
@@ -45,7 +46,6 @@ fn allows() -> TokenStream {
             clippy::unreadable_literal,
             clippy::let_and_return,
             clippy::neg_multiply,
-            clippy::double_neg,
             clippy::identity_op,
             clippy::eq_op,
             clippy::many_single_char_names,
