@@ -4,7 +4,7 @@
 //!
 //! ```sh
 //! cargo run --release -p nmpc-codegen --example codegen_report            # counts and times
-//! cargo run --release -p nmpc-codegen --example codegen_report -- arm.rs  # also write the arm's source
+//! cargo run --release -p nmpc-codegen --example codegen_report -- DIR   # also write DIR/<model>.rs
 //! ```
 //!
 //! Times are wall-clock of one expansion each (`pipeline::items`, the work the macro does
@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use nmpc_codegen::ir::ModelIr;
 use nmpc_codegen::pipeline;
 use nmpc_codegen::Options;
-use support::models::{Arm, CartPendulum, Holonomic, HolonomicSinc, Nested};
+use support::models::{Arm, CartPendulum, Holonomic, HolonomicSinc, Nested, SpatialArm};
 use support::{model_ir, TestModel};
 
 fn best_of<T>(n: usize, mut f: impl FnMut() -> T) -> (T, Duration) {
@@ -33,16 +33,16 @@ fn best_of<T>(n: usize, mut f: impl FnMut() -> T) -> (T, Duration) {
     (last.expect("n > 0"), best)
 }
 
-fn report<M: TestModel>() -> ModelIr {
+fn report<M: TestModel>(dir: Option<&str>) {
     let ir = model_ir::<M>();
     let (gen, t_generate) = best_of(5, || pipeline::generate(&ir).expect("generates"));
     let (tokens, t_items) = best_of(5, || {
         pipeline::items(&ir, &Options::default()).expect("generates")
     });
     println!(
-        "\n## {} (model DAG: {} ops; {} nodes after differentiation)",
+        "\n## {} (model outputs: {} ops; {} nodes after differentiation)",
         M::NAME,
-        ir.graph.op_count(&ir.dynamics),
+        ir.graph.op_count(&outputs(&ir)),
         gen.graph.len()
     );
     println!("| kernel | ops before pass 2 | ops emitted | chunks | lets (max/chunk) |");
@@ -63,21 +63,35 @@ fn report<M: TestModel>() -> ModelIr {
         t_items.as_secs_f64() * 1e3,
         tokens.to_string().len()
     );
-    ir
-}
-
-fn main() {
-    report::<Holonomic>();
-    report::<HolonomicSinc>();
-    report::<CartPendulum>();
-    report::<Nested>();
-    let arm = report::<Arm>();
-    if let Some(path) = std::env::args().nth(1) {
+    if let Some(dir) = dir {
+        // For compiling the generated code alone with rustc, against the runtime's trait.
         let options = Options {
             krate: syn::parse_quote!(::nmpc_runtime),
         };
-        let src = pipeline::source(&arm, &options).expect("generates");
-        std::fs::write(&path, src).expect("writable path");
-        println!("\nwrote the arm's generated items to {path}");
+        let src = pipeline::source(&ir, &options).expect("generates");
+        let path = format!("{dir}/{}.rs", M::NAME);
+        std::fs::write(&path, src).expect("writable directory");
+        println!("wrote {path}");
     }
+}
+
+/// Every output root of the model (before differentiation).
+fn outputs(ir: &ModelIr) -> Vec<nmpc_codegen::ir::NodeId> {
+    let mut roots = ir.dynamics.clone();
+    roots.push(ir.stage_cost);
+    roots.extend(&ir.path_constraints);
+    roots.extend(ir.terminal_cost);
+    roots.extend(&ir.terminal_constraints);
+    roots
+}
+
+fn main() {
+    let dir = std::env::args().nth(1);
+    let dir = dir.as_deref();
+    report::<Holonomic>(dir);
+    report::<HolonomicSinc>(dir);
+    report::<CartPendulum>(dir);
+    report::<Nested>(dir);
+    report::<Arm>(dir);
+    report::<SpatialArm>(dir);
 }

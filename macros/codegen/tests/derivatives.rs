@@ -6,7 +6,7 @@
 mod support;
 
 use nmpc_codegen::pipeline::{generate, Generated, Pattern};
-use support::models::{Arm, CartPendulum, Holonomic, HolonomicSinc, Nested};
+use support::models::{Arm, CartPendulum, Holonomic, HolonomicSinc, Nested, SpatialArm};
 use support::{assert_close, model_ir, oracle, run_kernel, Lcg, Point, Run, TestModel};
 
 fn generated<M: TestModel>() -> Generated {
@@ -60,6 +60,11 @@ fn nested_helpers_and_all_operators_match_dual_numbers() {
 #[test]
 fn newton_euler_arm_matches_dual_numbers() {
     check_against_oracle::<Arm>(3, 1e-9);
+}
+
+#[test]
+fn spatial_newton_euler_arm_matches_dual_numbers() {
+    check_against_oracle::<SpatialArm>(1, 1e-9);
 }
 
 /// The matrices of a run with their patterns: `(kernel, buffer, rows, pattern)`.
@@ -128,6 +133,7 @@ fn sparsity_patterns_are_exact_for_every_model() {
     check_patterns::<CartPendulum>();
     check_patterns::<Nested>();
     check_patterns::<Arm>();
+    check_patterns::<SpatialArm>();
 }
 
 #[test]

@@ -218,6 +218,25 @@ fn rot_z<T: Real>(q: T) -> M3<T> {
     [[c, -s, zero()], [s, c, zero()], [zero(), zero(), T::c(1.0)]]
 }
 
+fn rot_y<T: Real>(q: T) -> M3<T> {
+    let (c, s) = (q.cos(), q.sin());
+    [[c, zero(), s], [zero(), T::c(1.0), zero()], [-s, zero(), c]]
+}
+
+/// The rotation axis of a revolute joint, in its link's frame.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Axis {
+    Z,
+    Y,
+}
+
+fn rot<T: Real>(axis: Axis, q: T) -> M3<T> {
+    match axis {
+        Axis::Z => rot_z(q),
+        Axis::Y => rot_y(q),
+    }
+}
+
 fn mat3_mul<T: Real>(a: &M3<T>, b: &M3<T>) -> M3<T> {
     let mut m = [[zero(); 3]; 3];
     for i in 0..3 {
@@ -340,10 +359,13 @@ fn scale6<T: Real>(a: &V6<T>, s: T) -> V6<T> {
     o
 }
 
-/// The screw axis of every joint in its link's centre-of-mass frame: rotation about `z`
-/// through the joint, which sits `l/2` behind the centre of mass.
-fn screw<T: Real>() -> V6<T> {
-    [zero(), zero(), T::c(1.0), zero(), T::c(L / 2.0), zero()]
+/// The screw axis of a joint in its link's centre-of-mass frame: rotation about `axis`
+/// through the joint, which sits `l/2` behind the centre of mass, so `v = −ω × (−l/2, 0, 0)`.
+fn screw<T: Real>(axis: Axis) -> V6<T> {
+    match axis {
+        Axis::Z => [zero(), zero(), T::c(1.0), zero(), T::c(L / 2.0), zero()],
+        Axis::Y => [zero(), T::c(1.0), zero(), zero(), zero(), T::c(-L / 2.0)],
+    }
 }
 
 /// Spatial inertia of a thin rod along `x` about its centre of mass.
@@ -359,8 +381,8 @@ fn inertia<T: Real>() -> M6<T> {
 
 /// `T_{i−1,i}(q_i)`: link `i`'s centre-of-mass frame in link `i−1`'s (the base frame sits at
 /// joint 1).
-fn link_transform<T: Real>(i: usize, q: T) -> Se3<T> {
-    let r = rot_z(q);
+fn link_transform<T: Real>(axis: Axis, i: usize, q: T) -> Se3<T> {
+    let r = rot(axis, q);
     let joint = if i == 0 { 0.0 } else { L / 2.0 };
     let com = mat3_vec(&r, &[T::c(L / 2.0), zero(), zero()]);
     Se3 {
@@ -370,17 +392,22 @@ fn link_transform<T: Real>(i: usize, q: T) -> Se3<T> {
 }
 
 /// Joint torques `Γ(q, q̇, q̈)` by the recursive Newton–Euler algorithm (6.6)–(6.11).
-fn torques<T: Real>(q: &[T], qd: &[T], qdd: &[T]) -> [T; 3] {
-    let s = screw::<T>();
+/// Gravity acts along `−y` for a planar arm (joints about `z`) and along `−z` otherwise.
+fn torques<T: Real>(axes: &[Axis; 3], q: &[T], qd: &[T], qdd: &[T]) -> [T; 3] {
     let g = inertia::<T>();
     let mut v: V6<T> = [zero(); 6];
     // Gravity enters as an upward acceleration of the base.
-    let mut vd: V6<T> = [zero(), zero(), zero(), zero(), T::c(GRAVITY), zero()];
+    let mut vd: V6<T> = if axes.iter().all(|&a| a == Axis::Z) {
+        [zero(), zero(), zero(), zero(), T::c(GRAVITY), zero()]
+    } else {
+        [zero(), zero(), zero(), zero(), zero(), T::c(GRAVITY)]
+    };
     let mut vs = Vec::new();
     let mut vds = Vec::new();
     let mut ts = Vec::new();
     for i in 0..3 {
-        let t = link_transform(i, q[i]);
+        let s = screw::<T>(axes[i]);
+        let t = link_transform(axes[i], i, q[i]);
         let a = adjoint(&inverse(&t));
         v = add6(&mat6_vec(&a, &v), &scale6(&s, qd[i]));
         let coriolis = scale6(&mat6_vec(&ad(&v), &s), qd[i]);
@@ -392,6 +419,7 @@ fn torques<T: Real>(q: &[T], qd: &[T], qdd: &[T]) -> [T; 3] {
     let mut w: V6<T> = [zero(); 6];
     let mut gamma = [zero(); 3];
     for i in (0..3).rev() {
+        let s = screw::<T>(axes[i]);
         let transmitted = if i == 2 {
             [zero(); 6]
         } else {
@@ -413,51 +441,82 @@ fn torques<T: Real>(q: &[T], qd: &[T], qdd: &[T]) -> [T; 3] {
 }
 
 /// End effector position by the product of exponentials (6.5).
-fn end_effector<T: Real>(q: &[T]) -> [T; 2] {
-    let mut t = link_transform(0, q[0]);
+fn end_effector<T: Real>(axes: &[Axis; 3], q: &[T]) -> [T; 3] {
+    let mut t = link_transform(axes[0], 0, q[0]);
     for (i, &qi) in q.iter().enumerate().skip(1) {
-        t = compose(&t, &link_transform(i, qi));
+        t = compose(&t, &link_transform(axes[i], i, qi));
     }
     let tip = Se3 {
         r: rot_z(zero()),
         b: [T::c(L / 2.0), zero(), zero()],
     };
     let e = compose(&t, &tip);
-    [e.b[0], e.b[1]]
+    e.b
 }
+
+/// `Q‖p_ee − x*‖² + R‖u‖² + S‖Γ‖²` with `q̈ = (u − u_prev)/τ`.
+fn arm_cost<T: Real>(axes: &[Axis; 3], x: &[T], u: &[T], target: &[f64]) -> T {
+    let q = &x[..3];
+    let qdd: Vec<T> = (0..3).map(|i| (u[i] - x[3 + i]) / T::c(ARM_TAU)).collect();
+    let gamma = torques(axes, q, u, &qdd);
+    let e = end_effector(axes, q);
+    let mut l = zero();
+    for (k, &t) in target.iter().enumerate() {
+        let d = e[k] - T::c(t);
+        l = l + T::c(200.0) * d * d;
+    }
+    for i in 0..3 {
+        l = l + T::c(20.0) * u[i] * u[i] + gamma[i] * gamma[i];
+    }
+    l
+}
+
+/// `q⁺ = q + τu`, `u_prev⁺ = u`.
+fn arm_dynamics<T: Real>(x: &[T], u: &[T]) -> Vec<T> {
+    let tau = T::c(ARM_TAU);
+    vec![
+        x[0] + tau * u[0],
+        x[1] + tau * u[1],
+        x[2] + tau * u[2],
+        u[0],
+        u[1],
+        u[2],
+    ]
+}
+
+const PLANAR: [Axis; 3] = [Axis::Z, Axis::Z, Axis::Z];
+const SPATIAL: [Axis; 3] = [Axis::Z, Axis::Y, Axis::Y];
 
 impl TestModel for Arm {
     const NAME: &'static str = "arm";
     const DIMS: Dims = dims(6, 3, 0, 2, 0);
     const TIME_DOMAIN: TimeDomain = TimeDomain::Discrete;
     fn dynamics<T: Real>(x: &[T], u: &[T], _p: &[T]) -> Vec<T> {
-        let tau = T::c(ARM_TAU);
-        vec![
-            x[0] + tau * u[0],
-            x[1] + tau * u[1],
-            x[2] + tau * u[2],
-            u[0],
-            u[1],
-            u[2],
-        ]
+        arm_dynamics(x, u)
     }
     fn cost<T: Real>(x: &[T], u: &[T], _p: &[T]) -> T {
-        let q = &x[..3];
-        let qdd: Vec<T> = (0..3).map(|i| (u[i] - x[3 + i]) / T::c(ARM_TAU)).collect();
-        let gamma = torques(q, u, &qdd);
-        let e = end_effector(q);
-        let target = [0.5, 0.5];
-        let mut l = zero();
-        for k in 0..2 {
-            let d = e[k] - T::c(target[k]);
-            l = l + T::c(200.0) * d * d;
-        }
-        for i in 0..3 {
-            l = l + T::c(20.0) * u[i] * u[i] + gamma[i] * gamma[i];
-        }
-        l
+        arm_cost(&PLANAR, x, u, &[0.5, 0.5])
     }
     fn path<T: Real>(x: &[T], _u: &[T], _p: &[T]) -> Vec<T> {
-        end_effector(&x[..3]).to_vec()
+        end_effector(&PLANAR, &x[..3])[..2].to_vec()
+    }
+}
+
+/// A spatial 3R arm (base joint about `z`, shoulder and elbow about `y`, gravity along `−z`):
+/// the same algorithm with dense rotations, a larger DAG than the planar arm.
+pub struct SpatialArm;
+
+impl TestModel for SpatialArm {
+    const NAME: &'static str = "spatial_arm";
+    const DIMS: Dims = dims(6, 3, 0, 3, 0);
+    const TIME_DOMAIN: TimeDomain = TimeDomain::Discrete;
+    fn dynamics<T: Real>(x: &[T], u: &[T], _p: &[T]) -> Vec<T> {
+        arm_dynamics(x, u)
+    }
+    fn cost<T: Real>(x: &[T], u: &[T], _p: &[T]) -> T {
+        arm_cost(&SPATIAL, x, u, &[0.5, 0.3, 0.4])
+    }
+    fn path<T: Real>(x: &[T], _u: &[T], _p: &[T]) -> Vec<T> {
+        end_effector(&SPATIAL, &x[..3]).to_vec()
     }
 }
