@@ -105,7 +105,7 @@ pub fn reverse(
             continue;
         }
         for (child, partial) in local_partials(graph, deps, v)? {
-            let contribution = graph.mul(bar, partial);
+            let contribution = signed_mul(graph, bar, partial);
             adjoint[child.index()] = Some(accumulate(graph, adjoint[child.index()], contribution));
         }
     }
@@ -151,7 +151,7 @@ pub fn forward(
                 let mut acc = None;
                 for (child, partial) in local_partials(graph, deps, v)? {
                     if let Some(child_dot) = tangent[child.index()] {
-                        let term = graph.mul(partial, child_dot);
+                        let term = signed_mul(graph, partial, child_dot);
                         acc = Some(accumulate(graph, acc, term));
                     }
                 }
@@ -170,6 +170,44 @@ pub fn forward(
 fn accumulate(graph: &mut Graph, acc: Option<NodeId>, term: NodeId) -> NodeId {
     match acc {
         None => term,
-        Some(a) => graph.add(a, term),
+        Some(a) => signed_add(graph, a, term),
+    }
+}
+
+/// `(m, true)` for `−m`, `(a, false)` otherwise.
+fn strip_neg(graph: &Graph, a: NodeId) -> (NodeId, bool) {
+    match graph.node(a) {
+        Node::Unary(UnaryOp::Neg, m) => (m, true),
+        _ => (a, false),
+    }
+}
+
+/// `a · b` with the signs of negated factors moved out: `(−a)·(−b) = a·b` and
+/// `(−a)·b = −(a·b)`. Both are exact in IEEE arithmetic (rounding is symmetric), so values
+/// are unchanged bit for bit; the outer negation is usually absorbed by the accumulation
+/// ([`signed_add`]), which is how chain-rule products of negative partials (`cos′ = −sin`,
+/// `∂(a − b)/∂b = −1`, `∂(a/b)/∂b = −a/b²`) avoid a negation each.
+fn signed_mul(graph: &mut Graph, a: NodeId, b: NodeId) -> NodeId {
+    let (ma, na) = strip_neg(graph, a);
+    let (mb, nb) = strip_neg(graph, b);
+    let m = graph.mul(ma, mb);
+    if na != nb {
+        graph.neg(m)
+    } else {
+        m
+    }
+}
+
+/// `a + b` with negations absorbed: `a + (−b) = a − b`, `(−a) + b = b − a`,
+/// `(−a) + (−b) = −(a + b)` (exact in IEEE arithmetic, like [`signed_mul`]).
+fn signed_add(graph: &mut Graph, a: NodeId, b: NodeId) -> NodeId {
+    match (strip_neg(graph, a), strip_neg(graph, b)) {
+        ((a, false), (b, true)) => graph.sub(a, b),
+        ((a, true), (b, false)) => graph.sub(b, a),
+        ((a, true), (b, true)) => {
+            let s = graph.add(a, b);
+            graph.neg(s)
+        }
+        _ => graph.add(a, b),
     }
 }
