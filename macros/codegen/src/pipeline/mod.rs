@@ -253,11 +253,11 @@ fn stage_functions(
 ) -> Result<StageFunctions, CodegenError> {
     let n = dims.nx + dims.nu;
     let mut deps = Dependencies::new(graph, Variables::stage(dims.nx, dims.nu));
-    let jf = diff::jacobian(graph, &deps, &map.next_state)?;
+    let jf = diff::jacobian(graph, &mut deps, &map.next_state)?;
     deps.update(graph);
     let grad = diff::gradient(graph, &deps, map.cost)?;
     deps.update(graph);
-    let jg = diff::jacobian(graph, &deps, path)?;
+    let jg = diff::jacobian(graph, &mut deps, path)?;
     deps.update(graph);
     let mut terms = vec![(map.cost, graph.input(Input::Sigma))];
     for (i, &f) in map.next_state.iter().enumerate() {
@@ -290,7 +290,7 @@ fn terminal_functions(
     let mut deps = Dependencies::new(graph, Variables::terminal(dims.nx));
     let grad = diff::gradient(graph, &deps, cost)?;
     deps.update(graph);
-    let jg = diff::jacobian(graph, &deps, constraints)?;
+    let jg = diff::jacobian(graph, &mut deps, constraints)?;
     deps.update(graph);
     let mut terms = vec![(cost, graph.input(Input::Sigma))];
     for (j, &g) in constraints.iter().enumerate() {
