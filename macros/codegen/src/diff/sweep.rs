@@ -1,6 +1,6 @@
 //! The two elementary passes over the DAG: the reverse (adjoint) sweep and the forward
 //! (tangent) sweep. Both take every local partial derivative from the operator table
-//! ([`UnaryOp::derivative`], [`BinaryOp::partials`]) and build the chain rule with the
+//! ([`UnaryOp::derivative`], [`BinaryOp::partials`](crate::ir::BinaryOp::partials)) and build the chain rule with the
 //! graph's smart constructors, so products with `0` and `1` fold away and partials that
 //! both sweeps need (`cos a` for `sin a`, …) are one shared node.
 
