@@ -8,8 +8,8 @@
 //!
 //! [`generate`] runs everything up to lowering and returns the [`Generated`] model (all
 //! kernels as programs, with their operation counts); [`items`] also emits it as tokens and
-//! [`source`] as formatted Rust (the exporter CLI's entry); [`expand_module`] inserts the
-//! items into the `#[nmpc_model]` module (the macro's success path).
+//! [`source`] as formatted Rust (the exporter CLI's entry); [`generated_items`] and
+//! [`append_items`] are the macro's success path (the items, inserted into the module).
 
 mod validate;
 
@@ -339,7 +339,7 @@ fn simplify_kernel(
 }
 
 /// The generated items (`pub struct Model;` and its impls) of `model` as tokens: the entry
-/// of the exporter CLI, and what [`expand_module`] inserts.
+/// of the exporter CLI, and what [`generated_items`] returns to the macro.
 pub fn items(model: &ModelIr, options: &Options) -> Result<TokenStream, CodegenError> {
     let generated = generate(model)?;
     Ok(crate::emit::model_items(&generated, &options.krate))
@@ -356,24 +356,25 @@ pub fn source(model: &ModelIr, options: &Options) -> Result<String, CodegenError
     Ok(prettyplease::unparse(&file))
 }
 
-/// The macro's success path: `module` (already stripped of the kernel attributes by the
-/// front end) with the generated items appended to its content. Errors are reported at
-/// the module's name.
-pub fn expand_module(
-    mut module: syn::ItemMod,
+/// The macro's success path, part 1: the generated items of `model`, with a failure
+/// reported as a compile error at `span` (the module's name).
+pub fn generated_items(
     model: &ModelIr,
     options: &Options,
+    span: proc_macro2::Span,
 ) -> syn::Result<TokenStream> {
-    let generated =
-        items(model, options).map_err(|e| syn::Error::new(module.ident.span(), e.to_string()))?;
-    let Some((_, content)) = module.content.as_mut() else {
-        return Err(syn::Error::new(
-            module.ident.span(),
-            "nmpc_model: the module must have a body (`mod name { ... }`)",
-        ));
-    };
-    content.push(syn::Item::Verbatim(generated));
-    Ok(quote::ToTokens::into_token_stream(module))
+    items(model, options).map_err(|e| syn::Error::new(span, e.to_string()))
+}
+
+/// The macro's success path, part 2: `module` (already stripped of the kernel attributes by
+/// the front end) with `items` appended to its content, after the original items.
+pub fn append_items(mut module: syn::ItemMod, items: TokenStream) -> TokenStream {
+    let item = syn::Item::Verbatim(items);
+    match module.content.as_mut() {
+        Some((_, content)) => content.push(item),
+        None => module.content = Some((syn::token::Brace::default(), vec![item])),
+    }
+    quote::ToTokens::into_token_stream(module)
 }
 
 #[cfg(test)]

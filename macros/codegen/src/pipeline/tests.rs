@@ -93,13 +93,15 @@ fn inconsistent_models_are_errors_with_a_message() {
 }
 
 #[test]
-fn expand_module_appends_the_items() {
+fn the_success_path_appends_the_items_after_the_originals() {
     let module: syn::ItemMod = syn::parse_quote! {
         pub mod small {
             pub fn helper() -> f64 { 1.0 }
         }
     };
-    let out = expand_module(module, &small_model(), &Options::default()).unwrap();
+    let span = module.ident.span();
+    let items = generated_items(&small_model(), &Options::default(), span).unwrap();
+    let out = append_items(module, items);
     let back: syn::ItemMod = syn::parse2(out).unwrap();
     let items = &back.content.unwrap().1;
     assert!(matches!(&items[0], syn::Item::Fn(f) if f.sig.ident == "helper"));
