@@ -7,8 +7,10 @@
 //! cargo run --release -p nmpc-codegen --example codegen_report -- DIR   # also write DIR/<model>.rs
 //! ```
 //!
-//! Times are wall-clock of one expansion each (`pipeline::items`, the work the macro does
-//! after the front end), best of five; they are measurements, not assertions.
+//! Times are wall-clock, best of five; they are measurements, not assertions. For the test
+//! models (built by hand as `ModelIr`s): `pipeline::generate` and `pipeline::items`, the
+//! macro's work after the front end. For the modules of `runtime/tests/generated_*.rs`
+//! (written in the model language): `nmpc_codegen::expand`, the whole macro.
 
 #[path = "../tests/support/mod.rs"]
 mod support;
@@ -85,7 +87,78 @@ fn outputs(ir: &ModelIr) -> Vec<nmpc_codegen::ir::NodeId> {
     roots
 }
 
+/// Times `nmpc_codegen::expand` on every `#[nmpc_model]` module of the file at `path`.
+fn time_expansions(path: &str) {
+    let src = std::fs::read_to_string(path).expect("readable test file");
+    let file = syn::parse_file(&src).expect("the test file parses");
+    for item in file.items {
+        let syn::Item::Mod(mut module) = item else {
+            continue;
+        };
+        let Some(at) = module
+            .attrs
+            .iter()
+            .position(|a| a.path().is_ident("nmpc_model"))
+        else {
+            continue;
+        };
+        let attr = module.attrs.remove(at);
+        let args = match attr.meta {
+            syn::Meta::List(list) => list.tokens,
+            _ => Default::default(),
+        };
+        let tokens = quote::ToTokens::into_token_stream(module.clone());
+        let (out, t) = best_of(5, || nmpc_codegen::expand(args.clone(), tokens.clone()));
+        let out = out.to_string();
+        assert!(!out.contains("compile_error"), "{}: {out}", module.ident);
+        println!(
+            "expand `{}` ({path}): {:.1} ms, {} bytes of tokens",
+            module.ident,
+            t.as_secs_f64() * 1e3,
+            out.len()
+        );
+    }
+}
+
+/// The front end's Newton-Euler fixture as a `#[nmpc_model]` module (its `f` and `l` are
+/// the dynamics and the stage cost), timed through the whole macro.
+fn time_newton_euler_fixture() {
+    let src = include_str!("../tests/fixtures/newton_euler.rs");
+    let file: syn::File = syn::parse_str(src).expect("the fixture parses");
+    let mut items = file.items;
+    for item in &mut items {
+        if let syn::Item::Fn(f) = item {
+            if f.sig.ident == "f" {
+                f.attrs.push(syn::parse_quote!(#[dynamics(discrete)]));
+            } else if f.sig.ident == "l" {
+                f.attrs.push(syn::parse_quote!(#[stage_cost]));
+            }
+        }
+    }
+    let mut module: syn::ItemMod = syn::parse_quote!(
+        pub mod newton_euler {}
+    );
+    module.content.as_mut().expect("inline module").1 = items;
+    let tokens = quote::ToTokens::into_token_stream(module);
+    let (out, t) = best_of(5, || {
+        nmpc_codegen::expand(proc_macro2::TokenStream::new(), tokens.clone())
+    });
+    let out = out.to_string();
+    assert!(!out.contains("compile_error"), "{out}");
+    println!(
+        "expand the front end's fixture `newton_euler`: {:.1} ms, {} bytes of tokens",
+        t.as_secs_f64() * 1e3,
+        out.len()
+    );
+}
+
 fn main() {
+    let here = env!("CARGO_MANIFEST_DIR");
+    time_newton_euler_fixture();
+    println!("## whole macro on the end-to-end test modules\n");
+    for f in ["generated_holonomic", "generated_models", "generated_arm"] {
+        time_expansions(&format!("{here}/../../runtime/tests/{f}.rs"));
+    }
     let dir = std::env::args().nth(1);
     let dir = dir.as_deref();
     report::<Holonomic>(dir);

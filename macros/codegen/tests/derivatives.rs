@@ -2,15 +2,21 @@
 //! the lowered program, checked bit for bit against the DAG evaluator) against hyper-dual
 //! numbers at random points; sparsity patterns, Hessian symmetry, and the fused kernels
 //! against the individual ones.
+//!
+//! Differentiation, lowering and emission are tested on every model with the e-graph passes
+//! off ([`Simplify::Off`]), and the full pipeline on the small models ([`Simplify::On`]); the
+//! end-to-end tests in `runtime/tests/generated_*.rs` run the full pipeline on all of them
+//! through the (optimised) macro.
 
 mod support;
 
-use nmpc_codegen::pipeline::{generate, Generated, Pattern};
+use nmpc_codegen::pipeline::{Generated, Pattern};
 use support::models::{Arm, CartPendulum, Holonomic, HolonomicSinc, Nested, SpatialArm};
-use support::{assert_close, model_ir, oracle, run_kernel, Lcg, Point, Run, TestModel};
+use support::{assert_close, oracle, run_kernel, Lcg, Point, Run, Simplify, TestModel};
 
-fn generated<M: TestModel>() -> Generated {
-    generate(&model_ir::<M>()).expect("the model generates")
+/// The model without simplification (cached).
+fn generated<M: TestModel>() -> &'static Generated {
+    support::generated::<M>(Simplify::Off)
 }
 
 fn seed<M: TestModel>() -> u64 {
@@ -21,14 +27,17 @@ fn seed<M: TestModel>() -> u64 {
 
 /// Every kernel at `points` random points against the oracle.
 fn check_against_oracle<M: TestModel>(points: usize, tol: f64) {
-    let gen = generated::<M>();
+    check_generated_against_oracle::<M>(generated::<M>(), points, tol);
+}
+
+fn check_generated_against_oracle<M: TestModel>(gen: &Generated, points: usize, tol: f64) {
     let mut rng = Lcg(seed::<M>());
     for _ in 0..points {
         let pt = Point::random::<M>(&mut rng);
         let o = oracle::<M>(&pt);
         for k in &gen.kernels {
             let name = k.kernel.kind.name();
-            let run = run_kernel(&gen, k, &pt);
+            let run = run_kernel(gen, k, &pt);
             for (buffer, values) in &run.buffers {
                 let what = format!("{}: {name}.{buffer} at {pt:?}", M::NAME);
                 assert_close(&what, values, &o.expected(name, buffer), tol);
@@ -58,6 +67,15 @@ fn nested_helpers_and_all_operators_match_dual_numbers() {
 }
 
 #[test]
+fn simplified_small_models_match_dual_numbers() {
+    let on = Simplify::On;
+    check_generated_against_oracle::<Holonomic>(support::generated::<Holonomic>(on), 4, 1e-10);
+    let sinc = support::generated::<HolonomicSinc>(on);
+    check_generated_against_oracle::<HolonomicSinc>(sinc, 4, 1e-10);
+    check_generated_against_oracle::<Nested>(support::generated::<Nested>(on), 4, 1e-10);
+}
+
+#[test]
 fn newton_euler_arm_matches_dual_numbers() {
     check_against_oracle::<Arm>(3, 1e-9);
 }
@@ -68,7 +86,7 @@ fn spatial_newton_euler_arm_matches_dual_numbers() {
 }
 
 /// The matrices of a run with their patterns: `(kernel, buffer, rows, pattern)`.
-fn matrices(gen: &Generated) -> Vec<(&'static str, usize, &Pattern)> {
+fn matrices(gen: &'static Generated) -> Vec<(&'static str, usize, &'static Pattern)> {
     let p = &gen.patterns;
     vec![
         ("dynamics_jacobian", gen.dims.nx, &p.dynamics_jacobian),
@@ -103,8 +121,8 @@ fn check_patterns<M: TestModel>() {
     let gen = generated::<M>();
     let mut rng = Lcg(seed::<M>() ^ 0xABCD);
     let pt = Point::random::<M>(&mut rng);
-    for (name, rows, pattern) in matrices(&gen) {
-        let out = run_named(&gen, name, &pt);
+    for (name, rows, pattern) in matrices(gen) {
+        let out = run_named(gen, name, &pt);
         let out = out.get("out");
         for (k, &v) in out.iter().enumerate() {
             let (r, c) = (k % rows.max(1), k / rows.max(1));
@@ -176,7 +194,7 @@ fn hessians_are_symmetric_bit_for_bit() {
             ("lagrangian_hessian", M::DIMS.nx + M::DIMS.nu),
             ("terminal_lagrangian_hessian", M::DIMS.nx),
         ] {
-            let run = run_named(&gen, name, &pt);
+            let run = run_named(gen, name, &pt);
             let h = run.get("out");
             for i in 0..n {
                 for j in 0..n {
@@ -242,8 +260,8 @@ fn check_fused<M: TestModel>() {
             ("terminal_derivatives", "return", "terminal_cost"),
         ];
         for (fused, buffer, single) in pairs {
-            let f = run_named(&gen, fused, &pt);
-            let s = run_named(&gen, single, &pt);
+            let f = run_named(gen, fused, &pt);
+            let s = run_named(gen, single, &pt);
             let single_buffer = if buffer == "return" { "return" } else { "out" };
             let (a, b) = (f.get(buffer), s.get(single_buffer));
             assert_eq!(a.len(), b.len());

@@ -55,10 +55,10 @@ impl From<DiffError> for CodegenError {
 /// Settings of the back end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Settings {
-    /// E-graph pass 1 (model outputs).
-    pub model_pass: SimplifySettings,
-    /// E-graph pass 2 (each kernel).
-    pub kernel_pass: SimplifySettings,
+    /// E-graph pass 1 (model outputs); `None` skips it.
+    pub model_pass: Option<SimplifySettings>,
+    /// E-graph pass 2 (each kernel); `None` skips it.
+    pub kernel_pass: Option<SimplifySettings>,
     /// Chunking and inlining.
     pub lower: LowerSettings,
 }
@@ -66,9 +66,21 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            model_pass: SimplifySettings::for_pass(Pass::ModelOutputs),
-            kernel_pass: SimplifySettings::for_pass(Pass::Kernel),
+            model_pass: Some(SimplifySettings::for_pass(Pass::ModelOutputs)),
+            kernel_pass: Some(SimplifySettings::for_pass(Pass::Kernel)),
             lower: LowerSettings::default(),
+        }
+    }
+}
+
+impl Settings {
+    /// Both e-graph passes skipped: the kernels are exactly what differentiation built. For
+    /// testing the other stages on their own (and quickly: the e-graph dominates the time).
+    pub fn without_simplification() -> Self {
+        Settings {
+            model_pass: None,
+            kernel_pass: None,
+            ..Settings::default()
         }
     }
 }
@@ -197,7 +209,10 @@ pub fn generate_with(model: &ModelIr, settings: &Settings) -> Result<Generated, 
     outputs.extend(&model.path_constraints);
     outputs.extend(model.terminal_cost);
     outputs.extend(&model.terminal_constraints);
-    let (simplified, _) = egraph::simplify(&mut graph, &outputs, &settings.model_pass);
+    let simplified = match &settings.model_pass {
+        Some(pass) => egraph::simplify(&mut graph, &outputs, pass).0,
+        None => outputs.clone(),
+    };
     let mut rest = simplified.into_iter();
     let mut take = |n: usize| rest.by_ref().take(n).collect::<Vec<_>>();
     let dynamics = take(dims.nx);
@@ -225,7 +240,13 @@ pub fn generate_with(model: &ModelIr, settings: &Settings) -> Result<Generated, 
 
     let mut generated = Vec::new();
     for kernel in kernels::assemble(&stage, &terminal) {
-        let (kernel, ops_before) = simplify_kernel(&mut graph, &kernel, &settings.kernel_pass);
+        let (kernel, ops_before) = match &settings.kernel_pass {
+            Some(pass) => simplify_kernel(&mut graph, &kernel, pass),
+            None => {
+                let ops = graph.op_count(&kernel.roots());
+                (kernel, ops)
+            }
+        };
         let program = lower::lower(&graph, &kernel, &settings.lower);
         generated.push(GeneratedKernel {
             kernel,
@@ -341,13 +362,31 @@ fn simplify_kernel(
 /// The generated items (`pub struct Model;` and its impls) of `model` as tokens: the entry
 /// of the exporter CLI, and what [`generated_items`] returns to the macro.
 pub fn items(model: &ModelIr, options: &Options) -> Result<TokenStream, CodegenError> {
-    let generated = generate(model)?;
+    items_with(model, options, &Settings::default())
+}
+
+/// [`items`] with explicit settings.
+pub fn items_with(
+    model: &ModelIr,
+    options: &Options,
+    settings: &Settings,
+) -> Result<TokenStream, CodegenError> {
+    let generated = generate_with(model, settings)?;
     Ok(crate::emit::model_items(&generated, &options.krate))
 }
 
 /// [`items`] as formatted Rust source.
 pub fn source(model: &ModelIr, options: &Options) -> Result<String, CodegenError> {
-    let tokens = items(model, options)?;
+    source_with(model, options, &Settings::default())
+}
+
+/// [`source`] with explicit settings.
+pub fn source_with(
+    model: &ModelIr,
+    options: &Options,
+    settings: &Settings,
+) -> Result<String, CodegenError> {
+    let tokens = items_with(model, options, settings)?;
     let file: syn::File = syn::parse2(tokens).map_err(|e| {
         CodegenError::InvalidModel(format!(
             "internal error: generated code does not parse: {e}"

@@ -5,10 +5,13 @@
 pub mod models;
 pub mod real;
 
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
+
 use nmpc_codegen::ir::{evaluate, Input, Inputs, ModelIr, TimeDomain};
 use nmpc_codegen::kernels::Target;
 use nmpc_codegen::lower::interpret;
-use nmpc_codegen::pipeline::{Generated, GeneratedKernel};
+use nmpc_codegen::pipeline::{generate_with, Generated, GeneratedKernel, Settings};
 use num_dual::HyperDual64;
 
 pub use models::TestModel;
@@ -46,6 +49,34 @@ pub fn model_ir<M: TestModel>() -> ModelIr {
         terminal_cost,
         terminal_constraints,
     }
+}
+
+/// Whether a test model goes through the e-graph passes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Simplify {
+    /// Both passes skipped: tests of differentiation, lowering and emission on their own,
+    /// fast in a debug build whatever the model's size.
+    Off,
+    /// The default pipeline (the e-graph runs unoptimised in test builds: small models only).
+    On,
+}
+
+/// The generated model `M`, built once per test binary and `simplify` setting.
+pub fn generated<M: TestModel>(simplify: Simplify) -> &'static Generated {
+    type Cache = Mutex<HashMap<(&'static str, Simplify), &'static Generated>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let cache = CACHE.get_or_init(Default::default);
+    if let Some(g) = cache.lock().unwrap().get(&(M::NAME, simplify)) {
+        return g;
+    }
+    let settings = match simplify {
+        Simplify::Off => Settings::without_simplification(),
+        Simplify::On => Settings::default(),
+    };
+    let g = generate_with(&model_ir::<M>(), &settings).expect("the model generates");
+    let g: &'static Generated = Box::leak(Box::new(g));
+    let mut cache = cache.lock().unwrap();
+    cache.entry((M::NAME, simplify)).or_insert(g)
 }
 
 /// A deterministic generator (64-bit LCG).
