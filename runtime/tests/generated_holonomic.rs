@@ -115,7 +115,6 @@ fn operation_counts_do_not_exceed_casadi_sx() {
 /// At and around u3 = 0 the generated dynamics, Jacobian and Hessian must be finite and
 /// within 1e-12 of the limit, which the smooth sinc form gives.
 #[test]
-#[ignore = "needs e-graph pass 1 (the sinc rewrite); until it lands the literal form is NaN at u3 = 0, as the model is"]
 fn finite_and_continuous_across_u3_zero() {
     use nmpc_runtime::special::{sinc, sinc_d1};
     let (x, u01) = ([0.3, -0.2, 0.7], [0.8, -0.5]);

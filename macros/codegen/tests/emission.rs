@@ -110,8 +110,6 @@ fn assert_finite_and_close(what: &str, a: &[f64], b: &[f64]) {
 /// dynamics, Jacobian and Lagrangian Hessian finite and within 1e-12 of the sinc form, which
 /// at u3 = 0 is the limit (checked against hyper-dual numbers of the sinc form there).
 #[test]
-#[ignore = "needs e-graph pass 1 (the sinc rewrite): with the identity simplifier the literal \
-            form is NaN at u3 = 0, as the model is"]
 fn literal_holonomic_model_is_finite_and_continuous_across_u3_zero() {
     let literal = support::generated::<Holonomic>(Simplify::On);
     let smooth = support::generated::<HolonomicSinc>(Simplify::On);
