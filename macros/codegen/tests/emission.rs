@@ -9,14 +9,19 @@ use nmpc_codegen::Options;
 use support::models::{Arm, CartPendulum, Holonomic, HolonomicSinc, Nested, SpatialArm};
 use support::{model_ir, run_kernel, Point, Simplify, TestModel};
 
-/// A model's name, its `ModelIr` builder, and whether it is small enough for the full
-/// pipeline in a debug build.
+/// A model's name, its `ModelIr` builder, and whether it goes through the e-graph here
+/// (the small models; the others are covered with the e-graph end to end, through the
+/// optimised macro).
 type Case = (&'static str, fn() -> nmpc_codegen::ir::ModelIr, Simplify);
 
 fn models() -> Vec<Case> {
     vec![
         (Holonomic::NAME, model_ir::<Holonomic>, Simplify::On),
-        (HolonomicSinc::NAME, model_ir::<HolonomicSinc>, Simplify::On),
+        (
+            HolonomicSinc::NAME,
+            model_ir::<HolonomicSinc>,
+            Simplify::Off,
+        ),
         (Nested::NAME, model_ir::<Nested>, Simplify::On),
         (CartPendulum::NAME, model_ir::<CartPendulum>, Simplify::Off),
         (Arm::NAME, model_ir::<Arm>, Simplify::Off),
@@ -35,19 +40,14 @@ fn settings(s: Simplify) -> Settings {
 fn expanding_the_same_model_twice_gives_identical_tokens() {
     for (name, build, simplify) in models() {
         let (options, settings) = (Options::default(), settings(simplify));
-        let ir = build();
-        let a = pipeline::items_with(&ir, &options, &settings)
+        // Two independent builds of the same model (fresh graphs, fresh e-graphs).
+        let a = pipeline::items_with(&build(), &options, &settings)
             .unwrap()
             .to_string();
-        let b = pipeline::items_with(&ir, &options, &settings)
+        let b = pipeline::items_with(&build(), &options, &settings)
             .unwrap()
             .to_string();
         assert!(a == b, "{name}: two expansions differ");
-        // A fresh build of the same model (new graph, same construction) too.
-        let c = pipeline::items_with(&build(), &options, &settings)
-            .unwrap()
-            .to_string();
-        assert!(a == c, "{name}: rebuilding the model changes the output");
     }
 }
 
@@ -79,6 +79,12 @@ fn generated_source_is_well_formed_rust_with_the_requested_crate_path() {
     for (name, build, simplify) in models() {
         let options = Options {
             krate: syn::parse_quote!(::nmpc_runtime),
+        };
+        // Formatting does not depend on simplification: the e-graph for one model only.
+        let simplify = if name == Holonomic::NAME {
+            simplify
+        } else {
+            Simplify::Off
         };
         let src = pipeline::source_with(&build(), &options, &settings(simplify)).unwrap();
         let file = syn::parse_file(&src).unwrap();

@@ -197,8 +197,8 @@ pub fn check_stage<M: Model>(m: &M, plain: StageFn<'_>, pt: &StagePoint) {
 
 /// The pattern's contract as the trait documents it: listed entries sorted by column, then
 /// row (upper triangle only if symmetric); entries outside are exactly zero, entries inside
-/// are non-zero (at a random point). Checked on the list itself, independently of
-/// `Sparsity::contains`.
+/// are non-zero (at a random point). Checked on the list itself, and `Sparsity::contains`
+/// must agree with it.
 pub fn check_patterns(what: &str, pattern: Sparsity, m: &[f64], rows: usize, symmetric: bool) {
     let listed: Vec<(usize, usize)> = match pattern {
         Sparsity::Dense => (0..m.len())
@@ -216,6 +216,11 @@ pub fn check_patterns(what: &str, pattern: Sparsity, m: &[f64], rows: usize, sym
     for (k, &v) in m.iter().enumerate() {
         let (r, c) = (k % rows.max(1), k / rows.max(1));
         let key = if symmetric && r > c { (c, r) } else { (r, c) };
+        assert_eq!(
+            pattern.contains(r, c, symmetric),
+            listed.contains(&key),
+            "{what}"
+        );
         if listed.contains(&key) {
             assert!(v != 0.0, "{what}({r}, {c}) is in the pattern but 0");
         } else {
