@@ -120,9 +120,3 @@ fn report_counts_match_the_programs() {
     // The dynamics: τ·u0, x0 + ·, cos x0, x1 · cos: four operations.
     assert_eq!(gen.kernel("dynamics").unwrap().program.op_count(), 4);
 }
-
-#[test]
-#[ignore]
-fn print_small_model_source() {
-    println!("{}", source(&small_model(), &Options::default()).unwrap());
-}
