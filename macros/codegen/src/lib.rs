@@ -16,10 +16,16 @@
 //! CLI calls the same functions on a source file.
 #![warn(missing_docs)]
 
+pub mod diff;
+pub mod discretize;
 pub mod egraph;
+pub mod emit;
 pub mod front;
 pub mod ir;
+pub mod kernels;
+pub mod lower;
 pub mod options;
+pub mod pipeline;
 pub mod symbolic;
 
 pub use options::Options;
@@ -69,17 +75,16 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
     }
 }
 
-/// The success path of [`expand`]: the stripped module plus the generated code for `model`.
-///
-/// The code generation pipeline (differentiation, e-graph simplification, lowering,
-/// emission) is not assembled yet; until it is, this reports that at the module's name.
+/// The success path of [`expand`]: the stripped module with the generated `Model` appended
+/// (see [`pipeline`]), or the module and a compile error at its name if code generation
+/// fails on a model the front end accepted.
 fn expand_model(options: &Options, module: syn::ItemMod, model: ir::ModelIr) -> TokenStream {
-    let _ = (options, model);
-    let error = syn::Error::new_spanned(
-        &module.ident,
-        "nmpc_model: code generation pipeline not assembled yet",
-    );
-    let mut out = quote::ToTokens::into_token_stream(module);
-    out.extend(error.to_compile_error());
-    out
+    match pipeline::generated_items(&model, options, module.ident.span()) {
+        Ok(items) => pipeline::append_items(module, items),
+        Err(error) => {
+            let mut out = quote::ToTokens::into_token_stream(module);
+            out.extend(error.to_compile_error());
+            out
+        }
+    }
 }

@@ -641,8 +641,10 @@ fn expand_of_a_valid_model_keeps_the_plain_module() {
         out.contains("pub fn f") && out.contains("pub fn l"),
         "{out}"
     );
+    // The kernel attributes are stripped; the generated `Model` follows the items.
     assert!(
-        !out.contains("dynamics") && !out.contains("stage_cost"),
+        !out.contains("# [dynamics") && !out.contains("# [stage_cost"),
         "{out}"
     );
+    assert!(out.contains("pub struct Model"), "{out}");
 }
