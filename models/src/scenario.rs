@@ -62,3 +62,68 @@ impl ScenarioRun {
         self.series.iter().find(|s| s.name == name)
     }
 }
+
+/// How long to run a closed loop: the thesis' full length (the demo, the benchmarks) or a
+/// shortened one that keeps the scenario tests within CI time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunLength {
+    /// Until the thesis' convergence criterion (or its step limit).
+    Full,
+    /// A shortened loop that still exercises the scenario's claims.
+    Short,
+}
+
+/// Why a scenario could not run (bad set-up; a solver that does not converge is a status in
+/// the record, not an error).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ScenarioError(pub String);
+
+impl std::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// The closure type of a [`Case`].
+pub type CaseFn = dyn Fn(RunLength) -> Result<ScenarioRun, ScenarioError> + Send + Sync;
+
+/// One runnable case of a scenario (e.g. one initial condition), listed by a chapter's
+/// `cases()` so that the demo can show progress and the tests can pick cases.
+pub struct Case {
+    /// Scenario identifier (as in [`ScenarioRun::scenario`]).
+    pub scenario: &'static str,
+    /// Case label (as in [`ScenarioRun::label`]).
+    pub label: String,
+    run: Box<CaseFn>,
+}
+
+impl Case {
+    /// A case that runs `run`.
+    pub fn new(
+        scenario: &'static str,
+        label: impl Into<String>,
+        run: impl Fn(RunLength) -> Result<ScenarioRun, ScenarioError> + Send + Sync + 'static,
+    ) -> Self {
+        Case {
+            scenario,
+            label: label.into(),
+            run: Box::new(run),
+        }
+    }
+
+    /// Runs the case.
+    pub fn run(&self, length: RunLength) -> Result<ScenarioRun, ScenarioError> {
+        (self.run)(length)
+    }
+}
+
+impl std::fmt::Debug for Case {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Case")
+            .field("scenario", &self.scenario)
+            .field("label", &self.label)
+            .finish()
+    }
+}

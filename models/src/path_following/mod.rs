@@ -1,0 +1,1 @@
+//! Chapter 5: model predictive path following with an augmented path state.
