@@ -1,0 +1,202 @@
+//! `nmpc certify`: the binary's JSON and text output against figures derived by hand from
+//! the thesis' formulas (and the thesis' printed values where they agree), and its exit
+//! codes for bad input.
+
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn nmpc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_nmpc"))
+        .args(args)
+        .output()
+        .expect("the nmpc binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = nmpc(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+/// The value of figure `key` in section `section`.
+fn figure<'a>(report: &'a Value, section: &str, key: &str) -> &'a Value {
+    report["sections"][section]["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["key"] == key)
+        .unwrap_or_else(|| panic!("no figure {key} in {section}"))
+        .get("value")
+        .unwrap()
+}
+
+#[test]
+fn point_stabilisation_figures_of_theorem_3_1() {
+    let r = json(&["certify", "point-stabilization", "--json"]);
+    // By hand: λ/τ² = 0.05/0.025² = 80, k_m* = ⌈80.5⌉ = 81, ᾱ₂ = (80 + 1/4)/(80 + 1/2)²
+    // = 321/25921, attained at k_m = 2·80 + 1 = 161.
+    assert_eq!(figure(&r, "certificate", "weight_ratio")["exact"], "80");
+    assert_eq!(figure(&r, "certificate", "k_m_star"), 81);
+    assert_eq!(
+        figure(&r, "certificate", "alpha_2_bar")["exact"],
+        "321/25921"
+    );
+    assert_eq!(figure(&r, "certificate", "best_k_m"), 161);
+    // t̄_m = (√(2·8) + π·0.428)/(0.127·12) by the closed form of (3.8).
+    let t = figure(&r, "certificate", "t_bar_m");
+    let closed = (4.0 + std::f64::consts::PI * 0.428) / (0.127 * 12.0);
+    let (v, e) = (t["value"].as_f64().unwrap(), t["error"].as_f64().unwrap());
+    assert!(
+        v <= closed + 1e-12 && closed <= v + e + 1e-12,
+        "{v} ± {e} vs {closed}"
+    );
+    // γ₂ at k_m = 161 by (3.16): (2·161² − 2·161 + 161)/161² = 321/161, and α₂ = ᾱ₂.
+    let gamma = r["sections"]["sequences"]["gamma"].as_array().unwrap();
+    assert_eq!(gamma[1]["k"], 2);
+    assert_eq!(gamma[1]["γ_k"]["exact"], "321/161");
+    let alpha = r["sections"]["sequences"]["alpha"].as_array().unwrap();
+    assert_eq!(alpha[0]["N"], 2);
+    assert!((alpha[0]["α_N ≈"].as_f64().unwrap() - 321.0 / 25921.0).abs() < 1e-15);
+    assert_eq!(alpha.len(), 9, "N = 2..=10 by default");
+    assert!(r["sections"]["thesis"]["thesis_comparison"].is_array());
+}
+
+#[test]
+fn point_stabilisation_at_an_integer_tie_is_not_stabilising() {
+    // λ/τ² + 1/2 = 0.795/0.01 + 1/2 = 80 exactly: k_m = 80 gives γ₂ = 2 and α₂ = 0, which
+    // must be reported as "= 0 exactly", not as rounding noise; no thesis comparison.
+    let r = json(&[
+        "certify",
+        "point-stabilization",
+        "--lambda",
+        "0.795",
+        "--tau",
+        "0.1",
+        "--no-wheel-limit",
+        "--k-m",
+        "80",
+        "--json",
+    ]);
+    assert_eq!(figure(&r, "certificate", "k_m_star"), 80);
+    assert_eq!(figure(&r, "certificate", "min_stabilizing_k_m"), 81);
+    let alpha = r["sections"]["sequences"]["alpha"].as_array().unwrap();
+    assert_eq!(alpha[0]["sign"], "= 0 exactly");
+    assert_eq!(alpha[0]["stabilising"], false);
+    assert!(r["sections"].get("thesis").is_none());
+}
+
+#[test]
+fn path_following_minimal_horizons_differ_from_the_thesis_by_one() {
+    for (path, n_hat) in [("sinusoid", 29), ("square", 36)] {
+        let r = json(&["certify", "path-following", "--path", path, "--json"]);
+        assert_eq!(figure(&r, "certificate", "N_hat"), n_hat, "{path}");
+        assert_eq!(
+            figure(&r, "certificate", "alpha_N_hat_minus_1")["exact"],
+            "0"
+        );
+        // γ_i = i up to k_m + 1, so α_N = 0 exactly for every N ≤ k_m + 1 = N̂ − 1.
+        let alpha = r["sections"]["sequences"]["alpha"].as_array().unwrap();
+        for row in alpha {
+            let n = row["N"].as_u64().unwrap();
+            let expect = if n < n_hat { "= 0 exactly" } else { "> 0" };
+            assert_eq!(row["sign"], expect, "{path}, N = {n}");
+        }
+        let text =
+            String::from_utf8(nmpc(&["certify", "path-following", "--path", path]).stdout).unwrap();
+        assert!(text.contains(&format!("α_N > 0 for all N ≥ {}", n_hat - 1)));
+    }
+}
+
+#[test]
+fn path_following_maneuver_lengths_per_reading() {
+    let r = json(&["certify", "path-following", "--json"]);
+    let rows = r["sections"]["maneuver_lengths"]["readings"]
+        .as_array()
+        .unwrap();
+    // Sinusoid, X = [−8, 2] × [−2, 2], ū = 2, τ = 0.2: diameter √116 → ⌈10.77/0.4⌉ = 27;
+    // k_rot = ⌈π/0.4⌉ = 8; v̄ = 2/5 (u_ref = v(1, 5cos(θ/2), 0)) → k_n = ⌈187.5⌉ = 188.
+    let diameter = rows
+        .iter()
+        .find(|r| r["reading"] == "diameter of X")
+        .unwrap();
+    assert_eq!(diameter["k_m"], 27);
+    assert_eq!(diameter["k_m,rot"], 8);
+    assert_eq!(diameter["k_n"], 188);
+    assert!((diameter["v̄"].as_f64().unwrap() - 0.4).abs() < 1e-12);
+    // --from-sets uses them for the growth bound.
+    let r = json(&[
+        "certify",
+        "path-following",
+        "--from-sets",
+        "diameter",
+        "--json",
+    ]);
+    assert_eq!(figure(&r, "certificate", "k_m"), 27);
+    assert_eq!(figure(&r, "certificate", "k_n"), 188);
+    assert_eq!(figure(&r, "certificate", "N_hat"), 29);
+}
+
+#[test]
+fn acceleration_maneuver_times_and_horizon() {
+    let r = json(&["certify", "acceleration", "--json"]);
+    // (4.15) for x̄ = v̄ = ā = 1: t_k = 2, t_m = 0.5, t_n = 1 (the thesis' values).
+    assert_eq!(figure(&r, "certificate", "t_k"), 2.0);
+    assert_eq!(figure(&r, "certificate", "t_m"), 0.5);
+    assert_eq!(figure(&r, "certificate", "t_n"), 1.0);
+    assert_eq!(figure(&r, "certificate", "psi"), 0.5);
+    // T̂ is where α_{T,δ} changes sign: α at the requested horizons must agree with it.
+    let t_hat = figure(&r, "certificate", "t_hat")["value"]
+        .as_f64()
+        .unwrap();
+    for row in r["sections"]["alpha"]["alpha"].as_array().unwrap() {
+        let t: f64 = row["T [s]"].as_str().unwrap().parse().unwrap();
+        let alpha = row["α_{T,δ}"].as_f64().unwrap();
+        assert_eq!(alpha > 0.0, t > t_hat, "T = {t}: α = {alpha}, T̂ = {t_hat}");
+    }
+    let readings = r["sections"]["readings"]["t_hat"].as_array().unwrap();
+    assert_eq!(readings.len(), 3);
+    let valid: Vec<_> = readings
+        .iter()
+        .filter(|r| r["valid bound"] == true)
+        .collect();
+    assert_eq!(valid.len(), 1);
+    assert_eq!(valid[0]["T̂ [s]"]["value"].as_f64().unwrap(), t_hat);
+}
+
+#[test]
+fn every_subcommand_has_help() {
+    for sub in ["point-stabilization", "path-following", "acceleration"] {
+        let out = nmpc(&["certify", sub, "--help"]);
+        assert!(out.status.success());
+        let help = String::from_utf8(out.stdout).unwrap();
+        assert!(help.contains("--json"), "{sub}");
+    }
+    let out = nmpc(&["certify", "--help"]);
+    assert!(String::from_utf8(out.stdout)
+        .unwrap()
+        .contains("path-following"));
+}
+
+#[test]
+fn bad_parameters_are_usage_errors() {
+    for args in [
+        &["certify", "point-stabilization", "--tau", "0"][..],
+        &["certify", "point-stabilization", "--tau", "fast"],
+        &["certify", "point-stabilization", "--weights", "1,1,1"],
+        &["certify", "path-following", "--k-m", "1"],
+        &["certify", "path-following", "--x1", "1,2,3"],
+        &["certify", "acceleration", "--delta", "-1"],
+        &["certify", "acceleration", "--horizons", "0.05"],
+        &["certify", "nonsense"],
+    ] {
+        let out = nmpc(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(!out.stderr.is_empty(), "{args:?} explains itself");
+        assert!(out.stdout.is_empty(), "{args:?} prints no result");
+    }
+}
