@@ -13,9 +13,11 @@ use std::process::ExitCode;
 pub enum CliError {
     /// The command line is invalid (exit code 2).
     Usage(String),
-    /// The task failed (exit code 1); the message may span several lines (one per model
-    /// error, for instance).
+    /// The task failed (exit code 1); the message may span several lines.
     Failure(String),
+    /// The task failed on errors located in a file (exit code 1): lines of
+    /// `FILE:line:col: error: message`, printed as they are.
+    Located(String),
 }
 
 impl CliError {
@@ -33,7 +35,7 @@ impl CliError {
     pub fn exit_code(&self) -> ExitCode {
         match self {
             CliError::Usage(_) => ExitCode::from(2),
-            CliError::Failure(_) => ExitCode::from(1),
+            CliError::Failure(_) | CliError::Located(_) => ExitCode::from(1),
         }
     }
 }
@@ -41,7 +43,7 @@ impl CliError {
 impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CliError::Usage(m) | CliError::Failure(m) => f.write_str(m),
+            CliError::Usage(m) | CliError::Failure(m) | CliError::Located(m) => f.write_str(m),
         }
     }
 }

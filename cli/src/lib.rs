@@ -13,6 +13,7 @@
 
 pub mod certify;
 pub mod error;
+pub mod export;
 pub mod report;
 
 use std::ffi::OsString;
@@ -40,6 +41,7 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
+#[allow(clippy::large_enum_variant)] // Parsed once per process; boxing buys nothing.
 pub enum Command {
     /// Stability certificates of the thesis (minimal horizons, performance indices).
     Certify {
@@ -47,6 +49,9 @@ pub enum Command {
         #[command(subcommand)]
         certificate: certify::CertifyCommand,
     },
+    /// Export a standalone controller crate (depending on nmpc-runtime only) from a model
+    /// file with a `#[nmpc_model]` module.
+    Export(export::ExportArgs),
 }
 
 /// Parses `args` (including the program name), runs the command, prints its output and
@@ -67,7 +72,10 @@ where
     match execute(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            match &e {
+                error::CliError::Located(m) => eprintln!("{m}"),
+                other => eprintln!("error: {other}"),
+            }
             e.exit_code()
         }
     }
@@ -79,6 +87,10 @@ pub fn execute(cli: &Cli) -> CliResult {
         Command::Certify { certificate } => {
             let out = certify::run(certificate)?;
             print(&out);
+            Ok(())
+        }
+        Command::Export(args) => {
+            print(&export::run(args)?);
             Ok(())
         }
     }

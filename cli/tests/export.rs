@@ -1,0 +1,212 @@
+//! `nmpc export` end to end: export the holonomic robot of thesis chapter 3, build the
+//! exported crate offline, run its example, and compare its controls with the macro path
+//! (the same model file compiled here with `#[nmpc_model]`, the same problem, the same
+//! settings); check the exported crate's dependency tree.
+//!
+//! The exported crate builds in its own target directory under cargo's `CARGO_TARGET_TMPDIR`
+//! (`target/tmp/export/`), kept between runs: the first (cold) build compiles the runtime
+//! and its dependencies (a few minutes on two cores), later ones only the exported crate.
+//! This is the slow test of the CLI, and deliberately so: it is the only proof that an
+//! exported controller compiles and behaves like the macro's.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use nmpc::prelude::*;
+
+// The model file itself, compiled by the macro: the oracle of the exported kernels.
+#[path = "fixtures/holonomic_model.rs"]
+#[allow(dead_code)] // The test only needs the generated `Model`, not the plain functions.
+mod holonomic_model;
+
+use holonomic_model::holonomic;
+
+/// The model file the test exports (the macro path above compiles the same file).
+fn model_file() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/holonomic_model.rs")
+}
+
+const CONFIG: &str = r#"
+horizon = 10
+params = []
+
+[bounds]
+state_lower = [-3.0, -3.0, -4.0]
+state_upper = [3.0, 3.0, 4.0]
+path_lower = [-12.0, -12.0, -12.0, -12.0]
+path_upper = [12.0, 12.0, 12.0, 12.0]
+
+[solver]
+max_iter = 30
+tol_stationarity = 1e-9
+
+[example]
+x0 = [2.0, 2.0, 3.141592653589793]
+steps = 25
+"#;
+
+fn cargo() -> Command {
+    Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
+}
+
+fn run(cmd: &mut Command) -> String {
+    let out = cmd.output().expect("command runs");
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The numbers between `key = [` and the next `]` of an example line.
+fn array_after(line: &str, key: &str) -> Vec<f64> {
+    let start = line.find(&format!("{key} = [")).unwrap() + key.len() + 4;
+    let end = start + line[start..].find(']').unwrap();
+    line[start..end]
+        .split(", ")
+        .map(|s| s.parse().unwrap())
+        .collect()
+}
+
+/// The macro path: the same OCP, settings and closed loop as the exported example.
+fn macro_path_controls(x0: [f64; 3], steps: usize) -> Vec<(Vec<f64>, Vec<f64>)> {
+    let ocp = Ocp::new(holonomic::Model, 10)
+        .unwrap()
+        .state_bounds(&[-3.0, -3.0, -4.0], &[3.0, 3.0, 4.0])
+        .unwrap()
+        .path_bounds(&[-12.0; 4], &[12.0; 4])
+        .unwrap();
+    let settings = SqpSettings {
+        max_iter: 30,
+        tol_stationarity: 1e-9,
+        ..SqpSettings::default()
+    };
+    let mut sqp = Sqp::new(ocp, settings).unwrap();
+    let mut x = x0;
+    let mut out = Vec::new();
+    for _ in 0..steps {
+        sqp.set_params(&[]).unwrap();
+        let sol = sqp.solve(&x).unwrap();
+        assert!(sol.status.is_solved(), "{:?}", sol.status);
+        let u: [f64; 3] = sol.u(0).try_into().unwrap();
+        out.push((x.to_vec(), u.to_vec()));
+        let mut next = [0.0; 3];
+        holonomic::Model.dynamics(&x, &u, &[], 0.1, &mut next);
+        x = next;
+    }
+    out
+}
+
+#[test]
+fn exported_controller_builds_offline_and_matches_the_macro_path() {
+    let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("export");
+    let dir = base.join("holonomic");
+    let target = base.join("target");
+    std::fs::create_dir_all(&base).unwrap();
+    let config = base.join("controller.toml");
+    std::fs::write(&config, CONFIG).unwrap();
+
+    let summary = run(Command::new(env!("CARGO_BIN_EXE_nmpc")).args([
+        "export".as_ref(),
+        "--model".as_ref(),
+        model_file().as_os_str(),
+        "--out".as_ref(),
+        dir.as_os_str(),
+        "--config".as_ref(),
+        config.as_os_str(),
+    ]));
+    assert!(summary.contains("holonomic-controller"), "{summary}");
+    for file in [
+        "Cargo.toml",
+        "Cargo.lock",
+        "README.md",
+        "controller.toml",
+        "src/lib.rs",
+        "src/holonomic.rs",
+        "src/controller.rs",
+        "examples/closed_loop.rs",
+    ] {
+        assert!(dir.join(file).is_file(), "{file}");
+    }
+    let model_rs = std::fs::read_to_string(dir.join("src/holonomic.rs")).unwrap();
+    // The model's doc comments and own functions are there, its test code and the
+    // macro's import are not.
+    assert!(model_rs.contains("/// Wheel speeds u_w = H u / r (2.46)"));
+    assert!(model_rs.contains("pub fn wheels("));
+    assert!(!model_rs.contains("only_in_tests"));
+    assert!(!model_rs.contains("prelude"));
+    assert!(model_rs.contains("impl ::nmpc_runtime::Model for Model"));
+
+    // Build offline in a target directory kept between runs, then run the example.
+    run(cargo()
+        .current_dir(&dir)
+        .env("CARGO_TARGET_DIR", &target)
+        .args(["build", "--offline", "--example", "closed_loop"]));
+    let output = run(&mut Command::new(target.join("debug/examples/closed_loop")));
+    let lines: Vec<&str> = output.lines().filter(|l| l.starts_with("step ")).collect();
+    assert_eq!(lines.len(), 25);
+
+    let reference = macro_path_controls([2.0, 2.0, std::f64::consts::PI], 25);
+    for (n, (line, (x, u))) in lines.iter().zip(&reference).enumerate() {
+        assert!(line.contains("status = Solved"), "{line}");
+        let (xe, ue) = (array_after(line, "x"), array_after(line, "u"));
+        for k in 0..3 {
+            assert!((xe[k] - x[k]).abs() <= 1e-12, "step {n}: x {xe:?} vs {x:?}");
+            assert!((ue[k] - u[k]).abs() <= 1e-12, "step {n}: u {ue:?} vs {u:?}");
+        }
+    }
+    // The controls are not trivial: the robot moves toward the origin.
+    assert!(reference[0].1.iter().any(|u| u.abs() > 0.1));
+
+    // No part of nmpc's compile-time side in the dependency tree; the only proc-macros
+    // are those clarabel and nalgebra themselves use (derive_builder, enum_dispatch,
+    // thiserror, serde_derive, nalgebra-macros).
+    let tree = run(cargo().current_dir(&dir).args([
+        "tree",
+        "--offline",
+        "-e",
+        "normal,build",
+        "--prefix",
+        "depth",
+    ]));
+    let mut ancestors: Vec<String> = Vec::new();
+    let mut direct = Vec::new();
+    for line in tree.lines().filter(|l| !l.trim().is_empty()) {
+        let digits: String = line.chars().take_while(char::is_ascii_digit).collect();
+        let depth: usize = digits.parse().unwrap();
+        let name = line[digits.len()..].split(' ').next().unwrap().to_string();
+        ancestors.truncate(depth);
+        ancestors.push(name.clone());
+        for banned in [
+            "nmpc",
+            "nmpc-macros",
+            "nmpc-codegen",
+            "nmpc-models",
+            "egg",
+            "prettyplease",
+        ] {
+            assert_ne!(name, banned, "{banned} in the exported tree:\n{tree}");
+        }
+        if depth == 1 {
+            direct.push(name.clone());
+        }
+        let compile_time = line.contains("(proc-macro)")
+            || ["syn", "quote", "proc-macro2"].contains(&name.as_str());
+        if compile_time {
+            assert_eq!(ancestors[1], "nmpc-runtime", "{line}");
+            assert!(
+                ["clarabel", "nalgebra"].contains(&ancestors[2].as_str()),
+                "{name} comes through {ancestors:?}"
+            );
+        }
+    }
+    direct.dedup();
+    assert_eq!(direct, ["nmpc-runtime"]);
+
+    // The generated sources are formatted as `cargo fmt` would (if rustfmt is installed).
+    if Command::new("rustfmt").arg("--version").output().is_ok() {
+        run(cargo().current_dir(&dir).args(["fmt", "--check"]));
+    }
+}
