@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod certify;
+pub mod demo;
 pub mod error;
 pub mod export;
 pub mod report;
@@ -49,6 +50,9 @@ pub enum Command {
         #[command(subcommand)]
         certificate: certify::CertifyCommand,
     },
+    /// Run every thesis scenario: tables in the thesis' layout, a certificate summary, SVG
+    /// plots and an index.html.
+    Demo(demo::DemoArgs),
     /// Export a standalone controller crate (depending on nmpc-runtime only) from a model
     /// file with a `#[nmpc_model]` module.
     Export(export::ExportArgs),
@@ -87,6 +91,10 @@ pub fn execute(cli: &Cli) -> CliResult {
         Command::Certify { certificate } => {
             let out = certify::run(certificate)?;
             print(&out);
+            Ok(())
+        }
+        Command::Demo(args) => {
+            print(&demo::run(args)?);
             Ok(())
         }
         Command::Export(args) => {

@@ -51,12 +51,36 @@ pub struct OutputArgs {
     pub json: bool,
 }
 
+/// The report of a certificate.
+pub fn report(command: &CertifyCommand) -> CliResult<Report> {
+    match command {
+        CertifyCommand::PointStabilization(a) => point_stabilization::report(a),
+        CertifyCommand::PathFollowing(a) => path_following::report(a),
+        CertifyCommand::Acceleration(a) => acceleration::report(a),
+    }
+}
+
+/// A certificate command parsed from its arguments, e.g. `["path-following", "--path",
+/// "square"]` (the thesis' parameters unless overridden).
+pub fn command(args: &[&str]) -> CliResult<CertifyCommand> {
+    #[derive(clap::Parser)]
+    struct Wrapper {
+        #[command(subcommand)]
+        command: CertifyCommand,
+    }
+    let argv = std::iter::once("certify").chain(args.iter().copied());
+    <Wrapper as clap::Parser>::try_parse_from(argv)
+        .map(|w| w.command)
+        .map_err(|e| CliError::usage(e.to_string()))
+}
+
 /// Runs `nmpc certify <certificate>` and returns what to print.
 pub fn run(command: &CertifyCommand) -> CliResult<String> {
-    let (report, output) = match command {
-        CertifyCommand::PointStabilization(a) => (point_stabilization::report(a)?, a.output),
-        CertifyCommand::PathFollowing(a) => (path_following::report(a)?, a.output),
-        CertifyCommand::Acceleration(a) => (acceleration::report(a)?, a.output),
+    let report = report(command)?;
+    let output = match command {
+        CertifyCommand::PointStabilization(a) => a.output,
+        CertifyCommand::PathFollowing(a) => a.output,
+        CertifyCommand::Acceleration(a) => a.output,
     };
     Ok(if output.json {
         let mut s = serde_json::to_string_pretty(&report.to_json())
