@@ -60,7 +60,7 @@ pub fn index(
         ));
         for p in plots.iter().filter(|p| p.scenario == scenario) {
             body.push_str(&format!(
-                "<figure>\n  <img src=\"{src}\" alt=\"{alt}\">\n  <figcaption>{caption}</figcaption>\n</figure>\n",
+                "<figure>\n  <img src=\"{src}\" alt=\"{alt}\"/>\n  <figcaption>{caption}</figcaption>\n</figure>\n",
                 src = escape(&p.file),
                 alt = escape(&p.title),
                 caption = escape(&p.caption),
@@ -74,7 +74,7 @@ pub fn index(
         r#"<!DOCTYPE html>
 <html lang="en">
 <head>
-<meta charset="utf-8">
+<meta charset="utf-8"/>
 <title>nmpc demo: the thesis scenarios</title>
 <style>
 body {{ font-family: sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; }}

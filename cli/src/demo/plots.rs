@@ -308,14 +308,19 @@ fn arm_points(q: &[f64]) -> Vec<(f64, f64)> {
     p
 }
 
+/// Rows and columns of the pose panels: at most four per row.
+fn pose_grid(runs: usize) -> (usize, usize) {
+    let cols = runs.clamp(1, 4);
+    (runs.div_ceil(cols).max(1), cols)
+}
+
 /// Arm poses along each run (one panel per run), lighter early, with the end-effector's
 /// path and the target.
 fn arm_poses(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     runs: &[&ScenarioRun],
 ) -> Result<(), String> {
-    let cols = runs.len().clamp(1, 4);
-    let rows = runs.len().div_ceil(cols).max(1);
+    let (rows, cols) = pose_grid(runs.len());
     let panels = area.split_evenly((rows, cols));
     let reach = 3.0 * ARM_LINK * 1.05;
     for (run, panel) in runs.iter().zip(panels.iter()) {

@@ -182,7 +182,7 @@ pub fn certificate_summary(runs: &[ScenarioRun]) -> CliResult<String> {
     ])?)?;
     let sq = certify::report(&certify::command(&["path-following", "--path", "square"])?)?;
     let acc = certify::report(&certify::command(&["acceleration"])?)?;
-    let rows = vec![
+    let rows: [Vec<String>; 5] = [
         vec![
             "ch3".into(),
             "k_m* (3.17)".into(),
@@ -217,7 +217,7 @@ pub fn certificate_summary(runs: &[ScenarioRun]) -> CliResult<String> {
     let mut out = String::from("\nCertificate summary\n===================\n");
     let rows_ref: Vec<Vec<&str>> = rows
         .iter()
-        .map(|r: &Vec<String>| r.iter().map(String::as_str).collect())
+        .map(|r| r.iter().map(String::as_str).collect())
         .collect();
     out.push_str(&aligned(
         &["chapter", "figure", "thesis", "nmpc"],
