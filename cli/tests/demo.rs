@@ -130,13 +130,13 @@ fn tables_plots_and_index_of_constructed_runs() {
         run(
             "ch3-point-stabilisation",
             "x0 = (2, 2, π)",
-            [2.0, 2.0, 3.14],
+            [2.0, 2.0, std::f64::consts::PI],
             30,
         ),
         run(
             "ch3-point-stabilisation",
             "x0 = (0, -2, π)",
-            [0.0, -2.0, 3.14],
+            [0.0, -2.0, std::f64::consts::PI],
             30,
         ),
         run("ch6-poses", "q0 = (0, 0, 0)", [0.3, 0.2, 0.1], 10),
