@@ -34,10 +34,10 @@ pub fn by_scenario(runs: &[ScenarioRun]) -> Vec<(&str, Vec<&ScenarioRun>)> {
     groups
 }
 
-/// A number with four significant decimals (the thesis prints 4), or scientific notation
-/// when that would hide it.
+/// A number with four decimals (the thesis prints 4), integers as integers, and
+/// scientific notation when four decimals would hide the value.
 pub fn short(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
+    if x == 0.0 || !x.is_finite() || (x.fract() == 0.0 && x.abs() < 1e9) {
         format!("{x}")
     } else if x.abs() >= 1e5 || x.abs() < 1e-3 {
         format!("{x:.3e}")
