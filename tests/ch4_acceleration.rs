@@ -430,19 +430,24 @@ fn check_thesis_claims(run: &ScenarioRun) {
 fn closed_loops_from_four_admissible_states_converge_admissibly_with_decreasing_v() {
     let thesis = RegulationSettings::thesis();
     let set = thesis.controller_set();
-    println!("| x0 | steps | min margin (samples / between) | max |u| | α̂ | mean solve |");
+    println!(
+        "| x0 | steps | min margin (samples / between) | max |u| | α̂ | mean solve (model / assembly / QP) |"
+    );
     for x0 in INITIAL_CONDITIONS {
         assert!(set.contains(x0), "{x0:?} must be in A_ε");
         let run = run_reduced(&thesis, x0, RunLength::Short).unwrap();
         check_thesis_claims(&run);
         println!(
-            "| {x0:?} | {} | {:.2e} / {:.2e} | {:.6} | {:.4} | {:.0} µs |",
+            "| {x0:?} | {} | {:.2e} / {:.2e} | {:.6} | {:.4} | {:.0} µs ({:.0} / {:.0} / {:.0}) |",
             metric(&run, metric::STEPS),
             metric(&run, metric::MARGIN_SAMPLES),
             metric(&run, metric::MARGIN_BETWEEN),
             metric(&run, metric::MAX_U[0]).max(metric(&run, metric::MAX_U[1])),
             metric(&run, metric::EMPIRICAL_ALPHA),
             metric(&run, metric::SOLVE_TIME[0]),
+            metric(&run, metric::TIME_SPLIT[0]),
+            metric(&run, metric::TIME_SPLIT[1]),
+            metric(&run, metric::TIME_SPLIT[2]),
         );
     }
     // Some start with speed, some near the barrier (braking stop within 1.2 cm of x̄).
@@ -572,4 +577,12 @@ fn cases_cover_the_chapter_and_run() {
     assert_eq!(run.scenario, SCENARIO);
     assert_eq!(run.state_names, ["x1", "x2", "x4", "x5"]);
     check_thesis_claims(&run);
+}
+
+#[test]
+fn margins_of_broken_states_are_nan_not_hidden() {
+    let set = PlanarAdmissibleSet::THESIS_SECTION_4_5;
+    assert!(plant::planar_margin(&set, [0.0, f64::NAN, 0.0, 0.0]).is_nan());
+    assert!(plant::distance_to_boundary(&set, [0.0, 0.0, f64::INFINITY, 0.0]).is_nan());
+    assert!((plant::planar_margin(&set, [0.2, -0.5, 0.0, 0.0]) - 0.5).abs() < 1e-15);
 }

@@ -35,9 +35,14 @@ pub fn integrate(
 }
 
 /// The smallest slack of the planar admissible set at a world-frame state
-/// (x₁, x₂, ẋ₁, ẋ₂): positive inside A, see [`PlanarAdmissibleSet::margin`].
+/// (x₁, x₂, ẋ₁, ẋ₂): positive inside A, see [`PlanarAdmissibleSet::margin`]; NaN for a
+/// non-finite state (whose slacks `PlanarAdmissibleSet::margin` would skip as NaN).
 pub fn planar_margin(set: &PlanarAdmissibleSet, world: [f64; 4]) -> f64 {
-    set.margin(world)
+    if world.iter().all(|v| v.is_finite()) {
+        set.margin(world)
+    } else {
+        f64::NAN
+    }
 }
 
 /// The signed distance of a world-frame state (x₁, x₂, ẋ₁, ẋ₂) to ∂A: the smaller of the

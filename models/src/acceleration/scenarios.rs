@@ -81,6 +81,8 @@ pub mod metric {
     pub const ITERATIONS: &str = "mean SQP iterations";
     /// Mean and largest wall time of one solve.
     pub const SOLVE_TIME: [&str; 2] = ["mean solve time", "max solve time"];
+    /// Mean time per solve in the model kernels, the QP assembly and the QP backend.
+    pub const TIME_SPLIT: [&str; 3] = ["mean model time", "mean QP assembly time", "mean QP time"];
     /// max |x₃| and max |x₆| (6-state runs).
     pub const MAX_ORIENTATION: [&str; 2] = ["max |x3|", "max |x6|"];
 }
@@ -112,7 +114,7 @@ fn closed_loop<M: Model, Q: QpSolver>(
             dt,
             PLANT_SUBSTEPS,
             |y, out| rhs(y, u, out),
-            |y| smallest = smallest.min(margin(y)),
+            |y| smallest = nan_min(smallest, margin(y)),
         );
         between.push(smallest);
     };
@@ -132,24 +134,29 @@ fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
-/// The world-frame view (x₁, x₂, ẋ₁, ẋ₂) of a state and the body accelerations (u₁, u₂)
-/// of a control, per model.
-struct View {
-    world: fn(&[f64]) -> [f64; 4],
-    accelerations: fn(&[f64]) -> [f64; 2],
+/// min(a, b), NaN if either is (`f64::min` would hide a NaN margin of a broken run).
+fn nan_min(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.min(b)
+    }
 }
 
-const REDUCED_VIEW: View = View {
-    world: |x| [x[0], x[1], x[2], x[3]],
-    accelerations: |u| [u[0], u[1]],
-};
+/// max(a, b), NaN if either is.
+fn nan_max(a: f64, b: f64) -> f64 {
+    -nan_min(-a, -b)
+}
 
-const ROBOT_VIEW: View = View {
-    world: |x| {
-        let w = robot::world_velocity([x[0], x[1], x[2], x[3], x[4], x[5]]);
-        [x[0], x[1], w[0], w[1]]
-    },
-    accelerations: |u| [u[0], u[1]],
+/// The world-frame view (x₁, x₂, ẋ₁, ẋ₂) of a model's state (the accelerations u₁, u₂
+/// are the first two controls of both models).
+type View = fn(&[f64]) -> [f64; 4];
+
+const REDUCED_VIEW: View = |x| [x[0], x[1], x[2], x[3]];
+
+const ROBOT_VIEW: View = |x| {
+    let w = robot::world_velocity([x[0], x[1], x[2], x[3], x[4], x[5]]);
+    [x[0], x[1], w[0], w[1]]
 };
 
 /// How a run measures admissibility: `margin(x)` is the smallest slack of the set the run
@@ -166,7 +173,7 @@ fn assemble(
     scenario: &str,
     label: String,
     names: (&[&str], &[&str]),
-    view: &View,
+    view: View,
     admissibility: &Admissibility<'_>,
     run: Loop,
 ) -> Result<ScenarioRun, ScenarioError> {
@@ -175,8 +182,8 @@ fn assemble(
     let steps = record.steps();
     let states: Vec<&[f64]> = (0..=steps).map(|n| record.x(n)).collect();
     let controls: Vec<&[f64]> = (0..steps).map(|n| record.u(n)).collect();
-    let world: Vec<[f64; 4]> = states.iter().map(|x| (view.world)(x)).collect();
-    let accel: Vec<[f64; 2]> = controls.iter().map(|u| (view.accelerations)(u)).collect();
+    let world: Vec<[f64; 4]> = states.iter().map(|x| view(x)).collect();
+    let accel: Vec<[f64; 2]> = controls.iter().map(|u| [u[0], u[1]]).collect();
     let converged = norm(record.final_state()) <= CONVERGENCE_RADIUS;
 
     let monitor = |alpha: f64| {
@@ -214,20 +221,20 @@ fn assemble(
     let sample_margin = states
         .iter()
         .map(|x| (admissibility.margin)(x))
-        .fold(f64::INFINITY, f64::min);
+        .fold(f64::INFINITY, nan_min);
     push(metric::MARGIN_SAMPLES, "m", sample_margin, None);
-    let between_margin = between.iter().copied().fold(f64::INFINITY, f64::min);
+    let between_margin = between.iter().copied().fold(f64::INFINITY, nan_min);
     push(metric::MARGIN_BETWEEN, "m", between_margin, None);
     for i in 0..2 {
-        let max_u = accel.iter().map(|a| a[i].abs()).fold(0.0, f64::max);
+        let max_u = accel.iter().map(|a| a[i].abs()).fold(0.0, nan_max);
         push(metric::MAX_U[i], "m/s²", max_u, None);
     }
     for i in 0..2 {
-        let max_v = world.iter().map(|w| w[2 + i].abs()).fold(0.0, f64::max);
+        let max_v = world.iter().map(|w| w[2 + i].abs()).fold(0.0, nan_max);
         push(metric::MAX_SPEED[i], "m/s", max_v, None);
     }
     for i in 0..2 {
-        let max_x = world.iter().map(|w| w[i].abs()).fold(0.0, f64::max);
+        let max_x = world.iter().map(|w| w[i].abs()).fold(0.0, nan_max);
         push(metric::MAX_POSITION[i], "m", max_x, None);
     }
     let empirical = decrease
@@ -268,12 +275,23 @@ fn assemble(
     push(
         metric::SOLVE_TIME[1],
         "µs",
-        times.iter().copied().fold(0.0, f64::max),
+        times.iter().copied().fold(0.0, nan_max),
         None,
     );
+    let mean = |part: fn(&nmpc::Timing) -> std::time::Duration| {
+        record
+            .timing
+            .iter()
+            .map(|t| part(t).as_secs_f64() * 1e6)
+            .sum::<f64>()
+            / steps.max(1) as f64
+    };
+    push(metric::TIME_SPLIT[0], "µs", mean(|t| t.model), None);
+    push(metric::TIME_SPLIT[1], "µs", mean(|t| t.qp_assembly), None);
+    push(metric::TIME_SPLIT[2], "µs", mean(|t| t.qp_solve), None);
     if names.0.len() == robot::NX {
         for (i, j) in [(0, 2), (1, 5)] {
-            let m = states.iter().map(|x| x[j].abs()).fold(0.0, f64::max);
+            let m = states.iter().map(|x| x[j].abs()).fold(0.0, nan_max);
             push(
                 metric::MAX_ORIENTATION[i],
                 if i == 0 { "rad" } else { "rad/s" },
@@ -428,7 +446,7 @@ pub fn run_reduced_with<Q: QpSolver>(
             }
         ),
         (&["x1", "x2", "x4", "x5"], &["u1", "u2"]),
-        &REDUCED_VIEW,
+        REDUCED_VIEW,
         &Admissibility {
             margin: &margin,
             boundary: set,
@@ -496,7 +514,7 @@ pub fn run_robot_with<Q: QpSolver>(
         Orientation::Free(f) => Some(*f),
     };
     let margin = |x: &[f64]| match free {
-        None => planar_margin(&boundary, (ROBOT_VIEW.world)(x)),
+        None => planar_margin(&boundary, ROBOT_VIEW(x)),
         Some(f) => (axes[0].position - x[0].abs())
             .min(axes[1].position - x[1].abs())
             .min(f.angle - x[2].abs())
@@ -526,7 +544,7 @@ pub fn run_robot_with<Q: QpSolver>(
             x0[0], x0[1], x0[2], x0[3], x0[4], x0[5], settings.horizon
         ),
         (&["x1", "x2", "x3", "x4", "x5", "x6"], &["u1", "u2", "u3"]),
-        &ROBOT_VIEW,
+        ROBOT_VIEW,
         &Admissibility {
             margin: &margin,
             boundary,
