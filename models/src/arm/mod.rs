@@ -23,7 +23,7 @@
 //! | `k` in `φ(k)` | global step `n` + stage `j` | see [`preference`] |
 //! | cost sum | `Σ_{k=0}^{N-1} ℓ(x_k, u_k)` | the runtime's convention; (6.16)'s `Σ_{k=1}^N ℓ(q(k), u(k))` pairs `q(k)` with the control that leaves it, which is the same sum shifted |
 //! | effort | `E = Σ τ‖Γ_n‖²` \[Nm²s\] with `S = I` | (6.12) for the piecewise-constant torque record; the thesis prints Nm², and the plain sum `Σ‖Γ_n‖²` is reported too |
-//! | SQP | tolerance `10⁻⁴`, clipped Hessians, Riccati QPs | [`run::solver_settings`] |
+//! | SQP | tolerance `10⁻⁴`, cost Hessians (exact for NE), clipped, Riccati QPs | [`run::solver_settings`] |
 //!
 //! # Corrections of the thesis' equations
 //! See the docs of [`newton_euler`]: the screw axes of (6.8)-(6.11) are those of frame `i`,
