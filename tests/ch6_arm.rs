@@ -251,6 +251,42 @@ fn the_generated_kernels_compute_the_plain_functions() {
     }
 }
 
+/// Kinetic plus potential energy `½q̇ᵀMq̇ + g Σ m y_com` of the Lagrangian state `x`.
+fn energy(x: &[f64; 6]) -> f64 {
+    let (q, qd) = lagrangian::split(x);
+    let m = lagrangian::mass_matrix(&q);
+    let kinetic: f64 = (0..3)
+        .flat_map(|i| (0..3).map(move |j| (i, j)))
+        .map(|(i, j)| 0.5 * qd[i] * m[i][j] * qd[j])
+        .sum();
+    let (mut angle, mut joint_y, mut potential) = (0.0, 0.0, 0.0);
+    for qi in q {
+        angle += qi;
+        potential += 9.81 * (joint_y + 0.25 * f64::sin(angle));
+        joint_y += 0.5 * f64::sin(angle);
+    }
+    kinetic + potential
+}
+
+#[test]
+fn the_reference_integration_of_the_lagrangian_arm_is_accurate() {
+    // The reference of the "discretisation error" metric: without torque it conserves the
+    // energy; holding the gravity torque at rest it stays at rest, as does the step
+    // (6.27)-(6.28).
+    let mut rng = Lcg(12);
+    for _ in 0..10 {
+        let x = rng.array::<6>(-2.0, 2.0);
+        let free = arm::run::lagrangian_reference_step(&x, &[0.0; 3]);
+        assert!((energy(&free) - energy(&x)).abs() < 1e-8 * (1.0 + energy(&x).abs()));
+        let q: [f64; 3] = [x[0], x[1], x[2]];
+        let held = lagrangian::gravity_torques(&q);
+        let rest = [q[0], q[1], q[2], 0.0, 0.0, 0.0];
+        let stay = arm::run::lagrangian_reference_step(&rest, &held);
+        assert!(max_abs_diff(&stay, &rest) < 1e-12);
+        assert!(max_abs_diff(&lagrangian::f(rest, held, [0.0; 3]), &rest) < 1e-12);
+    }
+}
+
 fn metric(r: &ScenarioRun, name: &str) -> f64 {
     r.metric(name)
         .unwrap_or_else(|| panic!("{}: no metric {name}", r.label))

@@ -219,11 +219,10 @@ fn array<const N: usize>(v: &[f64]) -> [f64; N] {
     a
 }
 
-/// `‖q⁺ − q_ref(τ)‖∞` \[rad\]: how far the constant-acceleration step (6.27)-(6.28) from `x`
-/// under the torque `u` lands from the motion of the continuous arm
-/// `q̈ = M⁻¹(Γ − Cq̇ − G)` with the same torque held over the interval (classical RK4 with
-/// 50 substeps, converged far below the figures it is compared with).
-pub fn lagrangian_step_error(x: &[f64], u: &[f64], next: &[f64]) -> f64 {
+/// The motion of the continuous arm `q̈ = M⁻¹(Γ − Cq̇ − G)` over one interval `τ` from
+/// `x = (q, q̇)` with the torque `u` held constant: classical RK4 with 50 substeps (its
+/// error is far below the figures it is compared with). `x` has 6 entries and `u` 3.
+pub fn lagrangian_reference_step(x: &[f64], u: &[f64]) -> [f64; 6] {
     let gamma: [f64; 3] = array(u);
     let rhs = |s: &[f64; 6]| {
         let (q, qd) = lagrangian::split(s);
@@ -241,7 +240,14 @@ pub fn lagrangian_step_error(x: &[f64], u: &[f64], next: &[f64]) -> f64 {
         let k4 = rhs(&axpy(&s, h, &k3));
         s = std::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
     }
-    (0..3).fold(0.0, |m, i| m.max((next[i] - s[i]).abs()))
+    s
+}
+
+/// `‖q⁺ − q_ref(τ)‖∞` \[rad\]: how far the constant-acceleration step (6.27)-(6.28) from `x`
+/// under the torque `u`, which landed at `next`, is from [`lagrangian_reference_step`].
+fn lagrangian_step_error(x: &[f64], u: &[f64], next: &[f64]) -> f64 {
+    let reference = lagrangian_reference_step(x, u);
+    (0..3).fold(0.0, |m, i| m.max((next[i] - reference[i]).abs()))
 }
 
 fn with_backend<M: Model>(
@@ -375,8 +381,8 @@ fn mean(v: impl ExactSizeIterator<Item = f64>) -> f64 {
 ///   `max_{n,i} |Γ_{n,i}|` \[Nm\], `error` (final) \[m\], `steps`, `mean solve time` and
 ///   `max solve time` \[s\] (wall time of each OCP solve), `mean SQP iterations`,
 ///   `V_N increases` (steps with `V_N(x(n+1)) > V_N(x(n))`, Fig. 6.8 shows none), and for the
-///   Lagrangian model `discretisation error` \[rad\] (the largest [`lagrangian_step_error`]
-///   along the run).
+///   Lagrangian model `discretisation error` \[rad\], the largest angle error of a step
+///   (6.27)-(6.28) against [`lagrangian_reference_step`] along the run.
 fn summarise(
     settings: &ArmSettings,
     record: ClosedLoopRecord,
