@@ -12,16 +12,16 @@
 //! # Choices where the thesis is silent
 //! | what | choice | why |
 //! |---|---|---|
-//! | sampling time `τ` | 0.1 s | a 2 s prediction at `N = 20`; the regulation figures of Table 6.3 lie between those of τ = 0.05 s and 0.1 s (peak ∝ 1/τ) |
+//! | sampling time `τ` | 0.1 s | a 2 s prediction at `N = 20`; the regulation figures of Table 6.3 lie between those of τ = 0.05 s and 0.1 s (the peak grows roughly like 1/τ) |
 //! | horizon `N` | 20 | issue 7's benchmark size; the effort changes by 2% from `N` = 20 to 40 (by 20% at `N` = 10) |
 //! | gravity | along `-y`, `V̇_0 = (0, -𝔤)` | a vertical plane (the arm "falls" in Table 6.1, trial 2) |
 //! | link frames | at the centres of mass | diagonal spatial inertias |
 //! | joint accelerations (NE) | state `(q, u_prev)`, central differences `q̇ = (u + u_prev)/2`, `q̈ = (u − u_prev)/τ` | consistent second-order differences at the grid points |
-//! | `U` (NE) | `|u_i| ≤ π` rad/s | a typical joint speed limit |
-//! | `U` (Lagrangian) | `|Γ_i| ≤ 40` Nm | twice the largest holding torque |
+//! | `U` (NE) | joint speeds within ±π rad/s | a typical joint speed limit |
+//! | `U` (Lagrangian) | joint torques within ±40 Nm | twice the largest holding torque |
 //! | `Q`, `X` | unbounded | revolute joints without stops; no obstacles |
 //! | `k` in `φ(k)` | global step `n` + stage `j` | see [`preference`] |
-//! | cost sum | `Σ_{k=0}^{N-1} ℓ(x_k, u_k)` | the runtime's convention; (6.16)'s `Σ_{k=1}^N ℓ(q(k), u(k))` pairs `q(k)` with the control that leaves it, which is the same sum shifted |
+//! | cost sum | `Σ_{k=0}^{N-1} ℓ(x_k, u_k)`, no terminal cost | the runtime's reading of `Σ_{k=1}^N` (as for eqs. 2.5 and 5.7: the `N` stages from the measured state); §6.1 asks for no terminal cost or constraint |
 //! | effort | `E = Σ τ‖Γ_n‖²` \[Nm²s\] with `S = I` | (6.12) for the piecewise-constant torque record; the thesis prints Nm², and the plain sum `Σ‖Γ_n‖²` is reported too |
 //! | SQP | tolerance `10⁻⁴`, cost Hessians (exact for NE), clipped, Riccati QPs | [`run::solver_settings`] |
 //!

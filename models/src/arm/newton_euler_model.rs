@@ -41,9 +41,10 @@ use nmpc::prelude::*;
 /// control is carried in the state, `x = (q, u_prev)`, and both come from second-order
 /// central differences of the joint path through the grid points `q_{k-1}, q_k, q_{k+1}`:
 /// `q̇_k = (q_{k+1} − q_{k-1})/(2τ) = (u + u_prev)/2` and
-/// `q̈_k = (q_{k+1} − 2q_k + q_{k-1})/τ² = (u − u_prev)/τ`. (The first-order reading
-/// `q̇ = u` pairs a forward velocity with a backward acceleration; the central pair is
-/// consistent and `O(τ²)`.) At rest `u_prev = 0`.
+/// `q̈_k = (q_{k+1} − 2q_k + q_{k-1})/τ² = (u − u_prev)/τ`. (The reading `q̇ = u` of the
+/// thesis' `Γ(q, u, u̇)` would pair the velocity of the interval ahead, a first-order
+/// forward difference, with this central acceleration at the grid point; the central pair
+/// is consistent and `O(τ²)`.) At rest `u_prev = 0`.
 ///
 /// # Cost (6.15), (6.19)
 /// `ℓ = Q‖x(q) − x*‖² + R‖u‖² + φ S‖Γ‖²` with `Q = 200`, `R = 20`, `S = 1` (§6.5). The
