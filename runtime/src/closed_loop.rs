@@ -147,7 +147,27 @@ pub fn simulate_with_plant<M: Model, Q: QpSolver>(
     sqp: &mut Sqp<M, Q>,
     x0: &[f64],
     options: &Simulation,
+    plant: impl Plant<M>,
+    stop: impl FnMut(usize, &[f64]) -> bool,
+) -> Result<ClosedLoopRecord, SolveError> {
+    simulate_with_update(sqp, x0, options, plant, |_, _, _| {}, stop)
+}
+
+/// [`simulate_with_plant`] with a hook `update(n, x(n), sqp)` that may change the
+/// solver's parameters before the QP of step `n` is built, for references that move with
+/// the closed loop (e.g. a path approximated locally around the current path parameter).
+///
+/// In [`SqpMode::Full`] the hook runs right before solve `n`. In
+/// [`SqpMode::RealTimeIteration`] it runs before the preparation of step `n` (for `n = 0`
+/// before the first solve, later right after the plant step `n − 1`), so that the prepared
+/// QP already uses the new parameters; it then receives the true `x(n)`, of which a real
+/// controller would only know what it predicts (such as its own virtual states).
+pub fn simulate_with_update<M: Model, Q: QpSolver>(
+    sqp: &mut Sqp<M, Q>,
+    x0: &[f64],
+    options: &Simulation,
     mut plant: impl Plant<M>,
+    mut update: impl FnMut(usize, &[f64], &mut Sqp<M, Q>),
     mut stop: impl FnMut(usize, &[f64]) -> bool,
 ) -> Result<ClosedLoopRecord, SolveError> {
     let d = sqp.ocp().dims();
@@ -174,6 +194,9 @@ pub fn simulate_with_plant<M: Model, Q: QpSolver>(
             record.stop = StopReason::Criterion;
             return Ok(record);
         }
+        if !rti || n == 0 {
+            update(n, &x, sqp);
+        }
         let sol = sqp.solve(&x)?;
         let (status, objective, iterations, qp_iterations, timing) = (
             sol.status,
@@ -197,6 +220,9 @@ pub fn simulate_with_plant<M: Model, Q: QpSolver>(
         record.timing.push(timing);
         record.states.extend_from_slice(&next);
         let prepared = if rti {
+            if next.iter().all(|v| v.is_finite()) {
+                update(n + 1, &next, sqp);
+            }
             let t = Instant::now();
             // A failed preparation shows up as the next step's status.
             let _ = sqp.prepare();

@@ -71,7 +71,9 @@ pub mod qp;
 pub mod solution;
 pub mod sqp;
 
-pub use closed_loop::{simulate, simulate_with_plant, ClosedLoopRecord, Simulation, StopReason};
+pub use closed_loop::{
+    simulate, simulate_with_plant, simulate_with_update, ClosedLoopRecord, Simulation, StopReason,
+};
 pub use layout::OcpDims;
 pub use model::{
     CodegenReport, KernelReport, Model, Sparsity, StageDerivatives, TerminalDerivatives, TimeDomain,

@@ -264,3 +264,87 @@ fn a_custom_plant_receives_the_controls() {
         assert!((rec.x(n + 1)[1] - want[1]).abs() < 1e-15);
     }
 }
+
+/// x⁺ = x + u, ℓ = (x − p)² + u²: a scalar integrator tracking the parameter p.
+struct Tracker;
+
+impl nmpc_runtime::Model for Tracker {
+    const NAME: &'static str = "tracker";
+    const NX: usize = 1;
+    const NU: usize = 1;
+    const NP: usize = 1;
+    const NG: usize = 0;
+    const NGT: usize = 0;
+    const TIME_DOMAIN: nmpc_runtime::TimeDomain = nmpc_runtime::TimeDomain::Discrete;
+    fn dynamics(&self, x: &[f64], u: &[f64], _: &[f64], _: f64, out: &mut [f64]) {
+        out[0] = x[0] + u[0];
+    }
+    fn dynamics_jacobian(&self, _: &[f64], _: &[f64], _: &[f64], _: f64, out: &mut [f64]) {
+        out.copy_from_slice(&[1.0, 1.0]);
+    }
+    fn stage_cost(&self, x: &[f64], u: &[f64], p: &[f64], _: f64) -> f64 {
+        (x[0] - p[0]).powi(2) + u[0] * u[0]
+    }
+    fn stage_cost_gradient(&self, x: &[f64], u: &[f64], p: &[f64], _: f64, out: &mut [f64]) {
+        out.copy_from_slice(&[2.0 * (x[0] - p[0]), 2.0 * u[0]]);
+    }
+    fn lagrangian_hessian(
+        &self,
+        _: &[f64],
+        _: &[f64],
+        _: &[f64],
+        _: f64,
+        sigma: f64,
+        _: &[f64],
+        _: &[f64],
+        out: &mut [f64],
+    ) {
+        out.copy_from_slice(&[2.0 * sigma, 0.0, 0.0, 2.0 * sigma]);
+    }
+}
+
+/// The update hook runs once per step before the QP that step solves (in real-time
+/// iteration before its preparation), and the solver sees the parameters it sets.
+#[test]
+fn the_update_hook_moves_the_reference_before_each_step() {
+    for mode in [SqpMode::Full, SqpMode::RealTimeIteration] {
+        let ocp = Ocp::new(Tracker, 5).unwrap();
+        let mut sqp = Sqp::new(ocp, settings(WarmStart::ShiftPropagate, mode)).unwrap();
+        let mut calls = Vec::new();
+        // The reference jumps from 0 to 1 at step 3.
+        let update = |n: usize, x: &[f64], sqp: &mut Sqp<Tracker>| {
+            calls.push((n, x[0]));
+            let p = if n >= 3 { 1.0 } else { 0.0 };
+            sqp.set_params(&[p]).unwrap();
+        };
+        let options = Simulation {
+            max_steps: 6,
+            stop_on_failure: true,
+        };
+        let rec = nmpc_runtime::simulate_with_update(
+            &mut sqp,
+            &[0.0],
+            &options,
+            |x: &[f64], u: &[f64], next: &mut [f64]| next[0] = x[0] + u[0],
+            update,
+            |_, _| false,
+        )
+        .unwrap();
+        let expected_calls = if mode == SqpMode::Full { 6 } else { 7 };
+        assert_eq!(calls.len(), expected_calls, "{mode:?}");
+        for (i, &(n, x)) in calls.iter().enumerate() {
+            assert_eq!(n, i);
+            assert_eq!(x, rec.x(n)[0]);
+        }
+        // At rest on the old reference the control is zero; from step 3 it moves up.
+        for n in 0..3 {
+            assert!(
+                rec.u(n)[0].abs() < 1e-6,
+                "{mode:?} u({n}) = {}",
+                rec.u(n)[0]
+            );
+        }
+        assert!(rec.u(3)[0] > 0.1, "{mode:?}");
+        assert!(rec.status.iter().all(|s| s.has_iterate()));
+    }
+}
