@@ -397,3 +397,43 @@ fn cases_cover_the_chapter_and_short_runs_are_short() {
     assert!(!r.converged);
     assert_eq!(r.label, "x0 = (0, 2, π)");
 }
+
+/// Bad set-ups are errors, not panics.
+#[test]
+fn bad_setups_are_errors() {
+    let opts = RunOptions::default();
+    let try_run = |s: &Setup| {
+        run::<RiccatiQp>(
+            s,
+            [1.0, 0.0, 0.0],
+            "t",
+            "bad".into(),
+            &opts,
+            Default::default(),
+            None,
+        )
+    };
+    for bad in [
+        Setup {
+            horizon: 0,
+            ..Setup::thesis()
+        },
+        Setup {
+            tau: -0.1,
+            ..Setup::thesis()
+        },
+        Setup {
+            wheel_limit: f64::NAN,
+            ..Setup::thesis()
+        },
+        Setup {
+            weights: Weights {
+                q: [1.0, 0.0, 1.0],
+                r: [0.1; 3],
+            },
+            ..Setup::thesis()
+        },
+    ] {
+        assert!(try_run(&bad).is_err(), "{bad:?}");
+    }
+}

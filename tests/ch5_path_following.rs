@@ -394,3 +394,40 @@ fn cases_and_short_runs() {
     assert_eq!(r.metric("N").unwrap().thesis, Some(SINUSOID_THESIS.n_hat));
     assert_eq!(SQUARE_THESIS.n_hat, 35.0);
 }
+
+/// Bad set-ups are errors, not panics.
+#[test]
+fn bad_setups_are_errors() {
+    let good = Setup::sinusoid().unwrap();
+    let x0 = SINUSOID_INITIAL_STATES[0];
+    let options = RunOptions::default();
+    let try_run = |s: &Setup| {
+        run::<RiccatiQp>(
+            s,
+            x0,
+            SINUSOID,
+            "bad".into(),
+            &options,
+            Default::default(),
+            &SINUSOID_THESIS,
+        )
+    };
+    let too_high = Setup {
+        approximation: nmpc_models::path_following::Approximation::PerStage {
+            degree: augmented::DEGREE + 1,
+            samples: 20,
+        },
+        ..good.clone()
+    };
+    assert!(try_run(&too_high).unwrap_err().0.contains("degree"));
+    let no_range = Setup {
+        path: Path::Sinusoid(Sinusoid {
+            theta_min: 1.0,
+            ..Sinusoid::THESIS
+        }),
+        ..good.clone()
+    };
+    assert!(try_run(&no_range).unwrap_err().0.contains("θ̄"));
+    let zero_tau = Setup { tau: 0.0, ..good };
+    assert!(try_run(&zero_tau).is_err());
+}

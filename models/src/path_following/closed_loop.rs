@@ -1,6 +1,8 @@
 //! Closed loops of §5.5.2: follow the path from x₀ with θ₀ the nearest path parameter,
 //! refitting the path polynomials at every sample, until the end of the path is reached.
 
+use std::cell::RefCell;
+
 use nmpc::certificates::discrete::HorizonSearch;
 use nmpc::certificates::path_following::{
     maneuver_lengths, DMaxReading, PathFollowing, Rectangle, ReferencePath,
@@ -150,9 +152,10 @@ pub fn run<Q: QpSolver>(
     let approximator = setup.approximator();
     let mut polys = Vec::with_capacity(setup.horizon + 1);
     let mut approximation_error = Vec::new();
-    let mut failure: Option<ScenarioError> = None;
+    // A failed refit ends the run (through the stopping criterion) and is returned.
+    let failure: RefCell<Option<ScenarioError>> = RefCell::new(None);
     let update = |_: usize, z: &[f64], sqp: &mut nmpc::Sqp<augmented::Model, Q>| {
-        if failure.is_some() {
+        if failure.borrow().is_some() {
             return;
         }
         let fitted = approximator.fit(z[3], &mut polys).and_then(|()| {
@@ -164,13 +167,15 @@ pub fn run<Q: QpSolver>(
         });
         match fitted {
             Ok(()) => approximation_error.push(approximator.error(z[3], &polys)),
-            Err(e) => failure = Some(e),
+            Err(e) => *failure.borrow_mut() = Some(e),
         }
     };
     let path = &setup.path;
     let end = path.point(0.0);
     let arrived = |_: usize, z: &[f64]| {
-        z[3].abs() <= THETA_TOLERANCE && (z[0] - end[0]).hypot(z[1] - end[1]) <= END_TOLERANCE
+        failure.borrow().is_some()
+            || (z[3].abs() <= THETA_TOLERANCE
+                && (z[0] - end[0]).hypot(z[1] - end[1]) <= END_TOLERANCE)
     };
     let sim = Simulation {
         max_steps: options.max_steps,
@@ -184,7 +189,7 @@ pub fn run<Q: QpSolver>(
     };
     let record = simulate_with_update(&mut sqp, &z0, &sim, plant, update, arrived)
         .map_err(|e| ScenarioError(e.to_string()))?;
-    if let Some(e) = failure {
+    if let Some(e) = failure.into_inner() {
         return Err(e);
     }
     let converged = record.stop == StopReason::Criterion;

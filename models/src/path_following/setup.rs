@@ -165,8 +165,8 @@ impl Setup {
         p
     }
 
-    /// Checks N ≥ 1 and that τ, the weights, ū and v̄ are finite and positive and the
-    /// position box is non-empty.
+    /// Checks N ≥ 1, that τ, the weights, ū and v̄ are finite and positive, that the
+    /// position box is non-empty and that θ̄ is finite and negative.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         if self.horizon == 0 {
             return Err(ScenarioError("the horizon N must be at least 1".into()));
@@ -186,6 +186,12 @@ impl Setup {
         let (b1, b2) = self.position_bounds;
         if !(b1[0] < b1[1] && b2[0] < b2[1]) {
             return Err(ScenarioError("the position box of X is empty".into()));
+        }
+        let theta_min = self.path.theta_min();
+        if !(theta_min.is_finite() && theta_min < 0.0) {
+            return Err(ScenarioError(format!(
+                "the path parameter range [θ̄, 0] needs a finite θ̄ < 0, got {theta_min}"
+            )));
         }
         Ok(())
     }

@@ -59,8 +59,7 @@ pub fn certificate(setup: &Setup) -> Result<PointStabilizationCertificate, Scena
 }
 
 /// V_N(x₀)/ℓ*(x₀) (Table 3.1 for N = 2) from one solve with tight tolerances
-/// ([`tight_settings`], QP tolerances 1e-12): the first entry of `ratio`, the solve's
-/// status second.
+/// ([`tight_settings`], QP tolerances 1e-12), with the status of that solve.
 pub fn value_ratio<Q: TightQp>(
     setup: &Setup,
     x0: [f64; 3],
