@@ -437,3 +437,44 @@ fn bad_setups_are_errors() {
         assert!(try_run(&bad).is_err(), "{bad:?}");
     }
 }
+
+/// Every case of the chapter at full length, with its metrics printed (the figures of the
+/// report): `cargo test --release --test ch3_point_stabilisation -- --ignored --nocapture`.
+#[test]
+#[ignore = "prints the chapter's figures; run in release"]
+fn all_cases_converge_and_print_their_figures() {
+    for case in cases() {
+        let r = case.run(RunLength::Full).unwrap();
+        let figures: Vec<String> = r
+            .metrics
+            .iter()
+            .map(|m| match m.thesis {
+                Some(t) => format!("{} = {:.6} (thesis {t})", m.name, m.value),
+                None => format!("{} = {:.6}", m.name, m.value),
+            })
+            .collect();
+        let n = r.record.steps() as f64;
+        let mean_us = r
+            .record
+            .timing
+            .iter()
+            .map(|t| t.total.as_secs_f64())
+            .sum::<f64>()
+            / n
+            * 1e6;
+        println!(
+            "{} | {} | mean solve {mean_us:.1} µs | {}",
+            r.scenario,
+            r.label,
+            figures.join(", ")
+        );
+        assert!(r.converged, "{}", r.label);
+    }
+    let report = holonomic::Model.codegen_report();
+    for k in report.kernels.iter().filter(|k| k.ops_emitted > 0) {
+        println!(
+            "{}: {} ops before simplification, {} emitted",
+            k.name, k.ops_before_simplification, k.ops_emitted
+        );
+    }
+}

@@ -431,3 +431,60 @@ fn bad_setups_are_errors() {
     let zero_tau = Setup { tau: 0.0, ..good };
     assert!(try_run(&zero_tau).is_err());
 }
+
+/// Every case of the chapter at full length, with its metrics printed (the figures of the
+/// report): `cargo test --release --test ch5_path_following -- --ignored --nocapture`.
+#[test]
+#[ignore = "prints the chapter's figures; run in release"]
+fn all_cases_converge_and_print_their_figures() {
+    for case in cases() {
+        let r = case.run(RunLength::Full).unwrap();
+        let figures: Vec<String> = r
+            .metrics
+            .iter()
+            .map(|m| match m.thesis {
+                Some(t) => format!("{} = {:.4e} (thesis {t})", m.name, m.value),
+                None => format!("{} = {:.4e}", m.name, m.value),
+            })
+            .collect();
+        println!("{} | {} | {}", r.scenario, r.label, figures.join(", "));
+        assert!(r.converged, "{}", r.label);
+    }
+    let setup = Setup::sinusoid().unwrap();
+    let rti = RunOptions {
+        settings: SqpSettings {
+            mode: SqpMode::RealTimeIteration,
+            ..settings()
+        },
+        ..RunOptions::default()
+    };
+    let x0 = SINUSOID_INITIAL_STATES[0];
+    let r = run::<RiccatiQp>(
+        &setup,
+        x0,
+        SINUSOID,
+        "rti".into(),
+        &rti,
+        Default::default(),
+        &SINUSOID_THESIS,
+    )
+    .unwrap();
+    let n = r.record.steps() as f64;
+    let mean = |d: &mut dyn Iterator<Item = std::time::Duration>| {
+        d.map(|t| t.as_secs_f64()).sum::<f64>() / n * 1e6
+    };
+    println!(
+        "RTI from {x0:?}: {} steps, feedback {:.0} µs, preparation {:.0} µs, max tracking error on the path {:.3e} m",
+        r.record.steps(),
+        mean(&mut r.record.timing.iter().map(|t| t.total)),
+        mean(&mut r.record.preparation.iter().copied()),
+        r.metric("max tracking error on the path").unwrap().value
+    );
+    let report = augmented::Model.codegen_report();
+    for k in report.kernels.iter().filter(|k| k.ops_emitted > 0) {
+        println!(
+            "{}: {} ops before simplification, {} emitted",
+            k.name, k.ops_before_simplification, k.ops_emitted
+        );
+    }
+}
