@@ -1,4 +1,5 @@
-//! `nmpc export` end to end: export the holonomic robot of thesis chapter 3, build the
+//! `nmpc export` end to end: export the holonomic robot of thesis chapter 3 (a fixture with
+//! test code and imports to drop, and the models crate's own model file), build the
 //! exported crate offline, run its example, and compare its controls with the macro path
 //! (the same model file compiled here with `#[nmpc_model]`, the same problem, the same
 //! settings); check the exported crate's dependency tree.
@@ -99,25 +100,113 @@ fn macro_path_controls(x0: [f64; 3], steps: usize) -> Vec<(Vec<f64>, Vec<f64>)> 
     out
 }
 
-#[test]
-fn exported_controller_builds_offline_and_matches_the_macro_path() {
+/// Exports `model` with `config` into `target/tmp/export/<name>`, builds the crate offline
+/// (in a target directory shared by the tests and kept between runs) and returns its
+/// directory and the example's `step` lines.
+fn export_build_run(name: &str, model: &Path, config: &str) -> (PathBuf, Vec<String>) {
+    // Both exported crates write the same example binary into the shared target directory:
+    // build and run one at a time.
+    static BUILD: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = BUILD.lock().unwrap_or_else(|e| e.into_inner());
     let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("export");
-    let dir = base.join("holonomic");
+    let dir = base.join(name);
     let target = base.join("target");
     std::fs::create_dir_all(&base).unwrap();
-    let config = base.join("controller.toml");
-    std::fs::write(&config, CONFIG).unwrap();
-
+    let config_file = base.join(format!("{name}.toml"));
+    std::fs::write(&config_file, config).unwrap();
     let summary = run(Command::new(env!("CARGO_BIN_EXE_nmpc")).args([
         "export".as_ref(),
         "--model".as_ref(),
-        model_file().as_os_str(),
+        model.as_os_str(),
         "--out".as_ref(),
         dir.as_os_str(),
         "--config".as_ref(),
-        config.as_os_str(),
+        config_file.as_os_str(),
     ]));
-    assert!(summary.contains("holonomic-controller"), "{summary}");
+    assert!(summary.contains("exported"), "{summary}");
+    run(cargo()
+        .current_dir(&dir)
+        .env("CARGO_TARGET_DIR", &target)
+        .args(["build", "--offline", "--example", "closed_loop"]));
+    let output = run(&mut Command::new(target.join("debug/examples/closed_loop")));
+    let lines = output
+        .lines()
+        .filter(|l| l.starts_with("step "))
+        .map(str::to_string)
+        .collect();
+    (dir, lines)
+}
+
+/// Asserts that the example's lines match the macro path's states and controls to 1e-12.
+fn assert_matches(lines: &[String], reference: &[(Vec<f64>, Vec<f64>)]) {
+    assert_eq!(lines.len(), reference.len());
+    for (n, (line, (x, u))) in lines.iter().zip(reference).enumerate() {
+        assert!(line.contains("status = Solved"), "{line}");
+        let (xe, ue) = (array_after(line, "x"), array_after(line, "u"));
+        assert_eq!((xe.len(), ue.len()), (x.len(), u.len()));
+        for k in 0..x.len() {
+            assert!((xe[k] - x[k]).abs() <= 1e-12, "step {n}: x {xe:?} vs {x:?}");
+        }
+        for k in 0..u.len() {
+            assert!((ue[k] - u[k]).abs() <= 1e-12, "step {n}: u {ue:?} vs {u:?}");
+        }
+    }
+    // The controls are not trivial: the robot moves.
+    assert!(reference[0].1.iter().any(|u| u.abs() > 0.1));
+}
+
+/// The chapter-3 model of the models crate, compiled by the macro.
+#[path = "../../models/src/point_stabilization/holonomic_model.rs"]
+#[allow(dead_code)]
+mod thesis_model;
+
+/// τ and the Table 3.1 weights Q = diag(1, 1, 2), R = 0.05 Q (the models crate's fit).
+const THESIS_PARAMS: [f64; 7] = [0.025, 1.0, 1.0, 2.0, 0.05, 0.05, 0.1];
+
+const THESIS_CONFIG: &str = r#"
+horizon = 2
+params = [0.025, 1.0, 1.0, 2.0, 0.05, 0.05, 0.1]
+
+[bounds]
+path_lower = [-12.0, -12.0, -12.0, -12.0]
+path_upper = [12.0, 12.0, 12.0, 12.0]
+
+[example]
+x0 = [2.0, 2.0, 3.141592653589793]
+steps = 20
+"#;
+
+#[test]
+fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
+    use thesis_model::holonomic;
+    let model = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../models/src/point_stabilization/holonomic_model.rs");
+    let (_, lines) = export_build_run("thesis-holonomic", &model, THESIS_CONFIG);
+    // The macro path: N = 2, wheel speeds within ±12 rad/s, the same parameters.
+    let ocp = Ocp::new(holonomic::Model, 2)
+        .unwrap()
+        .path_bounds(&[-12.0; 4], &[12.0; 4])
+        .unwrap()
+        .params(&THESIS_PARAMS)
+        .unwrap();
+    let mut sqp = Sqp::new(ocp, SqpSettings::default()).unwrap();
+    let mut x = [2.0, 2.0, std::f64::consts::PI];
+    let mut reference = Vec::new();
+    for _ in 0..20 {
+        sqp.set_params(&THESIS_PARAMS).unwrap();
+        let sol = sqp.solve(&x).unwrap();
+        let u: [f64; 3] = sol.u(0).try_into().unwrap();
+        reference.push((x.to_vec(), u.to_vec()));
+        let mut next = [0.0; 3];
+        holonomic::Model.dynamics(&x, &u, &THESIS_PARAMS, 0.1, &mut next);
+        x = next;
+    }
+    assert_matches(&lines, &reference);
+}
+
+#[test]
+fn exported_controller_builds_offline_and_matches_the_macro_path() {
+    let (dir, lines) = export_build_run("holonomic", &model_file(), CONFIG);
     for file in [
         "Cargo.toml",
         "Cargo.lock",
@@ -139,26 +228,11 @@ fn exported_controller_builds_offline_and_matches_the_macro_path() {
     assert!(!model_rs.contains("prelude"));
     assert!(model_rs.contains("impl ::nmpc_runtime::Model for Model"));
 
-    // Build offline in a target directory kept between runs, then run the example.
-    run(cargo()
-        .current_dir(&dir)
-        .env("CARGO_TARGET_DIR", &target)
-        .args(["build", "--offline", "--example", "closed_loop"]));
-    let output = run(&mut Command::new(target.join("debug/examples/closed_loop")));
-    let lines: Vec<&str> = output.lines().filter(|l| l.starts_with("step ")).collect();
     assert_eq!(lines.len(), 25);
-
-    let reference = macro_path_controls([2.0, 2.0, std::f64::consts::PI], 25);
-    for (n, (line, (x, u))) in lines.iter().zip(&reference).enumerate() {
-        assert!(line.contains("status = Solved"), "{line}");
-        let (xe, ue) = (array_after(line, "x"), array_after(line, "u"));
-        for k in 0..3 {
-            assert!((xe[k] - x[k]).abs() <= 1e-12, "step {n}: x {xe:?} vs {x:?}");
-            assert!((ue[k] - u[k]).abs() <= 1e-12, "step {n}: u {ue:?} vs {u:?}");
-        }
-    }
-    // The controls are not trivial: the robot moves toward the origin.
-    assert!(reference[0].1.iter().any(|u| u.abs() > 0.1));
+    assert_matches(
+        &lines,
+        &macro_path_controls([2.0, 2.0, std::f64::consts::PI], 25),
+    );
 
     // No part of nmpc's compile-time side in the dependency tree; the only proc-macros
     // are those clarabel and nalgebra themselves use (derive_builder, enum_dispatch,
