@@ -18,3 +18,8 @@ pub mod prelude {
         SqpSettings, TimeDomain,
     };
 }
+
+/// The README's examples, compiled and run as doctests so that they stay correct.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
