@@ -478,3 +478,41 @@ fn all_cases_converge_and_print_their_figures() {
         );
     }
 }
+
+/// Table 3.2 analogue: V₂/ℓ* from the experiments' measured initial states with the
+/// simulation model. Condition (2.35)/(3.15) must hold there, 1 ≤ V₂/ℓ* ≤ γ₂ < 2
+/// (V₂ ≥ ℓ(x₀, u₀) ≥ ℓ*; γ₂ of (3.16) at the certified maneuver length), and the
+/// simulated ratios must agree with the ratios measured on the robot to within the spread
+/// of the measurements themselves (1.9857 to 1.9887, i.e. 3e-3): the robot's unmodelled
+/// dynamics move its figures by that much, the model cannot be held to more.
+#[test]
+fn table_3_2_analogue_from_the_experiments_initial_states() {
+    use nmpc::certificates::exact::{parse_decimal, to_f64};
+    use nmpc::certificates::point_stabilization::PointStabilization;
+    use nmpc_models::point_stabilization::closed_loop::value_ratio;
+    use nmpc_models::point_stabilization::{EXPERIMENT_INITIAL_CONDITIONS, TABLE_3_2};
+    let setup = Setup::thesis();
+    // γ₂ of (3.16) at k_m = 161, the admissible maneuver length (≥ ⌈t̄_m/τ⌉ = 141) of ᾱ₂.
+    let params = PointStabilization::new(
+        parse_decimal("0.05").unwrap(),
+        parse_decimal("0.025").unwrap(),
+    )
+    .unwrap();
+    let gamma_2 = to_f64(&params.gamma_2(161).unwrap());
+    assert!(gamma_2 < 2.0);
+    let spread = TABLE_3_2.iter().copied().fold(f64::MIN, f64::max)
+        - TABLE_3_2.iter().copied().fold(f64::MAX, f64::min);
+    for (i, &x0) in EXPERIMENT_INITIAL_CONDITIONS.iter().enumerate() {
+        let (ratio, status) = value_ratio::<RiccatiQp>(&setup, x0).unwrap();
+        assert!(status.is_solved(), "{x0:?}: {status}");
+        assert!(
+            ratio >= 1.0 && ratio <= gamma_2,
+            "{x0:?}: {ratio} vs γ₂ = {gamma_2}"
+        );
+        assert!(
+            (ratio - TABLE_3_2[i]).abs() <= spread,
+            "{x0:?}: simulated {ratio} vs measured {} (spread {spread})",
+            TABLE_3_2[i]
+        );
+    }
+}

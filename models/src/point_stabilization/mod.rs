@@ -57,13 +57,18 @@ pub mod table;
 pub use closed_loop::{run, RunOptions, CONVERGENCE_RADIUS};
 pub use holonomic_model::holonomic;
 pub use setup::{Setup, Weights};
-pub use table::{table_3_1, INITIAL_CONDITIONS, TABLE_3_1};
+pub use table::{
+    table_3_1, EXPERIMENT_INITIAL_CONDITIONS, INITIAL_CONDITIONS, TABLE_3_1, TABLE_3_2,
+};
 
 use crate::{Case, RunLength, ScenarioError, ScenarioRun};
 use nmpc::{RiccatiQp, RiccatiSettings};
 
 /// Scenario of the eight closed loops of §3.5.1 (Table 3.1, Figs. 3.2–3.3 left).
 pub const SCENARIO: &str = "ch3-point-stabilisation";
+/// Scenario of the simulated analogue of the experiments of §3.5.2 (Table 3.2): the same
+/// controller from the experiments' measured initial states.
+pub const EXPERIMENTS: &str = "ch3-experiments";
 /// Scenario of the horizon sweeps of Figs. 3.3 (right, λ = 0.05) and 3.4 (left, λ = 1).
 pub const HORIZON_SWEEP: &str = "ch3-horizon-sweep";
 /// Scenario of the sampling-time sweep of Fig. 3.4 (right).
@@ -123,7 +128,9 @@ fn run_case(
     )
 }
 
-/// The chapter's closed loops: the eight initial conditions of Table 3.1, the horizon
+/// The chapter's closed loops: the eight initial conditions of Table 3.1, the simulated
+/// analogue of the experiments (Table 3.2: the measured initial states; the thesis'
+/// figures there are measured on the robot, ours are simulated), the horizon
 /// sweeps (N ∈ {2, 3, 5, 10, 20}, λ ∈ {0.05, 1}) and the sampling-time sweep
 /// (τ ∈ [`SWEEP_TAUS`], N = 2, λ = 0.05), the sweeps from x₀ = (2, 2, π).
 pub fn cases() -> Vec<Case> {
@@ -138,6 +145,19 @@ pub fn cases() -> Vec<Case> {
                 label,
                 length,
                 Some(TABLE_3_1[i]),
+            )
+        }));
+    }
+    for (i, &x0) in EXPERIMENT_INITIAL_CONDITIONS.iter().enumerate() {
+        let label = format!("x0 = ({}, {}, {})", x0[0], x0[1], x0[2]);
+        cases.push(Case::new(EXPERIMENTS, label.clone(), move |length| {
+            run_case(
+                &Setup::thesis(),
+                x0,
+                EXPERIMENTS,
+                label.clone(),
+                length,
+                Some(TABLE_3_2[i]),
             )
         }));
     }

@@ -25,6 +25,27 @@ pub const TABLE_3_1: [f64; 8] = [
     1.9877, 1.9877, 1.9877, 1.9877, 1.9887, 1.9887, 1.9887, 1.9887,
 ];
 
+/// The measured initial states of the eight experiments of §3.5.2, in the order of
+/// Table 3.2 (the robot was placed near the simulations' initial conditions). The
+/// orientations are the printed measurements (3.14 is the two-decimal reading, not π).
+#[allow(clippy::approx_constant)]
+pub const EXPERIMENT_INITIAL_CONDITIONS: [[f64; 3]; 8] = [
+    [0.00, 1.91, 3.11],
+    [0.00, -1.90, 3.14],
+    [1.89, -0.01, 3.14],
+    [-1.88, 0.00, 3.13],
+    [1.91, 1.90, 3.13],
+    [-1.96, 1.87, 3.13],
+    [-1.85, -1.83, 3.14],
+    [1.89, -1.85, 3.13],
+];
+
+/// Table 3.2 as printed: V₂(x₀)/ℓ*(x₀) measured in the experiments, in the order of
+/// [`EXPERIMENT_INITIAL_CONDITIONS`].
+pub const TABLE_3_2: [f64; 8] = [
+    1.9876, 1.9877, 1.9886, 1.9869, 1.9875, 1.9877, 1.9857, 1.9887,
+];
+
 /// A human-readable label of an initial condition, e.g. `"x0 = (0, 2, π)"`.
 pub fn label(x0: [f64; 3]) -> String {
     let c = |v: f64| {
