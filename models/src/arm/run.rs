@@ -135,6 +135,49 @@ impl ArmSettings {
         self
     }
 
+    /// The Newton-Euler OCP (6.16) of these settings: `N` stages, joint speeds within
+    /// `±speed_limit`, and torque path bounds `±torque_limit` if
+    /// `limit_newton_euler_torques`. The stage parameters are left at zero: set them per
+    /// step with [`ArmSettings::stage_params`] (as [`run()`] does).
+    pub fn newton_euler_ocp(&self) -> Result<Ocp<newton_euler::Model>, ScenarioError> {
+        self.validate()?;
+        let (speed, torque) = (self.speed_limit, self.torque_limit);
+        let mut ocp = Ocp::new(newton_euler::Model, self.horizon)
+            .and_then(|o| o.control_bounds(&[-speed; 3], &[speed; 3]))
+            .map_err(ocp_error)?;
+        if self.limit_newton_euler_torques {
+            ocp = ocp
+                .path_bounds(&[-torque; 3], &[torque; 3])
+                .map_err(ocp_error)?;
+        }
+        Ok(ocp)
+    }
+
+    /// The Lagrangian OCP (6.24) of these settings: `N` stages, joint torques within
+    /// `±torque_limit`; stage parameters as for [`ArmSettings::newton_euler_ocp`].
+    pub fn lagrangian_ocp(&self) -> Result<Ocp<lagrangian::Model>, ScenarioError> {
+        self.validate()?;
+        let torque = self.torque_limit;
+        Ocp::new(lagrangian::Model, self.horizon)
+            .and_then(|o| o.control_bounds(&[-torque; 3], &[torque; 3]))
+            .map_err(ocp_error)
+    }
+
+    /// The parameters `p_j = (φ(n + j), x*₁, x*₂)` of stage `j = 0..=N` of the OCP solved at
+    /// closed-loop step `n`: `φ` from [`preference::weight`] with the shift `σ` of the
+    /// initial end effector ([`preference::shift`] at `q₀`), `φ ≡ 0` for
+    /// [`Objective::Regulation`].
+    pub fn stage_params(&self, n: usize, j: usize) -> [f64; 3] {
+        let mut x0 = [0.0; 6];
+        x0[..3].copy_from_slice(&self.q0);
+        let sigma = preference::shift(link_ends(&x0)[2], self.target);
+        let phi = match self.objective {
+            Objective::Dual => preference::weight((n + j) as f64, preference::RHO, sigma),
+            Objective::Regulation => 0.0,
+        };
+        [phi, self.target[0], self.target[1]]
+    }
+
     fn validate(&self) -> Result<(), ScenarioError> {
         let finite = self.q0.iter().chain(&self.target).all(|v| v.is_finite());
         let positive = [self.tolerance, self.speed_limit, self.torque_limit]
@@ -162,18 +205,9 @@ pub fn run(settings: &ArmSettings) -> Result<ScenarioRun, ScenarioError> {
     // Both models start at rest: x = (q₀, u_prev = 0), resp. x = (q₀, q̇ = 0).
     let mut x0 = [0.0; 6];
     x0[..3].copy_from_slice(&settings.q0);
-    let (speed, torque) = (settings.speed_limit, settings.torque_limit);
-    let error = |e: OcpError| ScenarioError(format!("arm OCP: {e}"));
     match settings.formulation {
         Formulation::NewtonEuler => {
-            let mut ocp = Ocp::new(newton_euler::Model, settings.horizon)
-                .and_then(|o| o.control_bounds(&[-speed; 3], &[speed; 3]))
-                .map_err(error)?;
-            if settings.limit_newton_euler_torques {
-                ocp = ocp
-                    .path_bounds(&[-torque; 3], &[torque; 3])
-                    .map_err(error)?;
-            }
+            let ocp = settings.newton_euler_ocp()?;
             let torques = |x: &[f64], u: &[f64]| newton_euler::stage_torques(&array(x), &array(u));
             with_backend(
                 ocp,
@@ -186,9 +220,7 @@ pub fn run(settings: &ArmSettings) -> Result<ScenarioRun, ScenarioError> {
             )
         }
         Formulation::Lagrangian => {
-            let ocp = Ocp::new(lagrangian::Model, settings.horizon)
-                .and_then(|o| o.control_bounds(&[-torque; 3], &[torque; 3]))
-                .map_err(error)?;
+            let ocp = settings.lagrangian_ocp()?;
             let torques = |_: &[f64], u: &[f64]| array(u);
             let hooks = Hooks {
                 torques: &torques,
@@ -197,6 +229,11 @@ pub fn run(settings: &ArmSettings) -> Result<ScenarioRun, ScenarioError> {
             with_backend(ocp, settings, &x0, &hooks)
         }
     }
+}
+
+/// An OCP set-up error as a scenario error.
+fn ocp_error(e: OcpError) -> ScenarioError {
+    ScenarioError(format!("arm OCP: {e}"))
 }
 
 /// `(x, u) ↦ Γ`: the joint torques applied at a step with state `x` and control `u`.
@@ -288,11 +325,6 @@ fn closed_loop<M: Model, Q: QpSolver>(
     hooks: &Hooks<'_>,
 ) -> Result<ScenarioRun, ScenarioError> {
     let target = settings.target;
-    let sigma = preference::shift(link_ends(x0)[2], target);
-    let phi = |k: usize| match settings.objective {
-        Objective::Dual => preference::weight(k as f64, preference::RHO, sigma),
-        Objective::Regulation => 0.0,
-    };
     let within = |x: &[f64]| distance(link_ends(x)[2], target) <= settings.tolerance;
     let one_step = Simulation {
         max_steps: 1,
@@ -309,12 +341,12 @@ fn closed_loop<M: Model, Q: QpSolver>(
     while !converged && record.steps() < settings.max_steps {
         let n = record.steps();
         for j in 0..=settings.horizon {
-            sqp.set_stage_params(j, &[phi(n + j), target[0], target[1]])
+            sqp.set_stage_params(j, &settings.stage_params(n, j))
                 .map_err(|e| solver_error(&e))?;
         }
         let step = simulate(&mut sqp, record.final_state(), &one_step, |_, _| false)
             .map_err(|e| solver_error(&e))?;
-        phis.push(phi(n));
+        phis.push(settings.stage_params(n, 0)[0]);
         let failed = matches!(
             step.stop,
             StopReason::SolverFailure | StopReason::NonFinitePlant

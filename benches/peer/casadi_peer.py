@@ -1,0 +1,718 @@
+#!/usr/bin/env python3
+"""The CasADi + IPOPT side of the side-by-side benchmark (issue 7).
+
+Reads the JSON written by `cargo run --release --example peer_export` (the recorded thesis
+closed loops: OCP dimensions, bounds per stage, parameters per step and stage, the states
+x(n), and nmpc's objective, iterations and solve time per state), solves the SAME OCP from
+every recorded state with IPOPT, warm-started from its own previous solution, and prints a
+table per scenario: objective agreement, iterations, median solve time of each, ratio.
+
+    python3 casadi_peer.py LOOPS.json [--warm primal-dual|primal|none] [--json OUT.json]
+
+The OCP (as in nmpc: `runtime/src/model.rs`, `runtime/src/ocp.rs`):
+
+    min  sum_{k=0}^{N-1} l(x_k, u_k, p_k)
+    s.t. x_0 = x_hat,  x_{k+1} = f(x_k, u_k, p_k),
+         state bounds on x_1..x_N, control bounds on u_0..u_{N-1},
+         path bounds on g(x_k, u_k, p_k), k = 0..N-1, terminal bounds on g_T(x_N, p_N),
+
+with the model equations of `models/src/*/*_model.rs` written again below with CasADi SX
+expressions (the constants are copied from those files). Where nmpc's model is written in
+a form CasADi cannot evaluate, an equivalent smooth form is used:
+
+* holonomic robot and augmented path-following model: the literal exact discretisation
+  (2.48) divides by u3 and is 0/0 at u3 = 0. Here it is written as
+  R_e = tau*sinc(tau*u3/2)*R(x3 + tau*u3/2) (the form nmpc's e-graph pass produces), with
+  sinc(h) = sin(h)/h for |h| >= 1e-4 and its Taylor polynomial 1 - h^2/6 + h^4/120 below
+  (the branch error is below 1e-20; the divisor is guarded so no branch produces NaN).
+* Newton-Euler arm: the joint torques enter the cost through the recursive Newton-Euler
+  algorithm in nmpc's model; here through the closed-form inverse dynamics
+  M(q) qdd + C(q, qd) qd + G(q) of the Lagrangian model file, the same function (the
+  chapter 6 tests find 3.6e-14 Nm between the two over 1e5 samples).
+* continuous models (chapter 4): one classical RK4 step per interval for the dynamics and
+  the running cost as a quadrature state, exactly nmpc's `#[dynamics(continuous,
+  rk4_steps = 1)]` discretisation.
+
+IPOPT gets the SQP's tolerances: tol = dual_inf_tol = tol_stationarity, constr_viol_tol =
+tol_primal, compl_inf_tol = tol_complementarity, and exact Hessians (its default). Warm
+start (default `primal-dual`): the previous primal-dual solution shifted by one stage as
+nmpc's ShiftPropagate does (last control duplicated, last state propagated through f),
+with IPOPT's warm_start_init_point. The time of a solve is IPOPT's own `t_proc_total`
+(CPU time inside the solver, function evaluations included; Python overhead excluded).
+"""
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+
+import casadi as ca
+import numpy as np
+
+INF = float("inf")
+
+
+# ----------------------------------------------------------------------------------------
+# Model equations (see the module docstring for where they come from).
+
+
+def sinc(h):
+    """sin(h)/h with the Taylor branch near 0 (smooth, no NaN in any branch)."""
+    small = ca.fabs(h) < 1e-4
+    safe = ca.if_else(small, 1.0, h)
+    return ca.if_else(small, 1 - h**2 / 6 + h**4 / 120, ca.sin(safe) / safe)
+
+
+def planar_exact_step(x1, x2, x3, u1, u2, u3, tau):
+    """x+ = x + R_e(tau, x3, u3) u of (2.47)-(2.48) in the sinc form."""
+    h = 0.5 * tau * u3
+    k = tau * sinc(h)
+    m = x3 + h
+    c, s = ca.cos(m), ca.sin(m)
+    return [x1 + k * (c * u1 - s * u2), x2 + k * (s * u1 + c * u2), x3 + tau * u3]
+
+
+class Holonomic:
+    """models/src/point_stabilization/holonomic_model.rs; p = (tau, q1..q3, r1..r3)."""
+
+    A_PLUS_B = 0.223 + 0.205
+    WHEEL_RADIUS = 0.127
+    continuous = False
+
+    def f(self, x, u, p, dt):
+        return ca.vertcat(*planar_exact_step(x[0], x[1], x[2], u[0], u[1], u[2], p[0]))
+
+    def l(self, x, u, p, dt):
+        return sum(p[1 + i] * x[i] ** 2 + p[4 + i] * u[i] ** 2 for i in range(3))
+
+    def g(self, x, u, p, dt):
+        ab, r = self.A_PLUS_B, self.WHEEL_RADIUS
+        return ca.vertcat(
+            (u[0] - u[1] - ab * u[2]) / r,
+            (u[0] + u[1] + ab * u[2]) / r,
+            (u[0] - u[1] + ab * u[2]) / r,
+            (u[0] + u[1] - ab * u[2]) / r,
+        )
+
+    def g_terminal(self, x, p):
+        return ca.SX(0, 1)
+
+
+def braking_limits(x, v, a):
+    """(g+, g-) of one axis: x + max(v,0)^2/(2a), x - min(v,0)^2/(2a)."""
+    square = v * v
+    signed = v * ca.fabs(v)
+    return [x + (square + signed) / (4 * a), x - (square - signed) / (4 * a)]
+
+
+def rk4_with_cost(fc, lc, x, u, p, dt, steps=1):
+    """nmpc's continuous discretisation: `steps` RK4 steps of dx = fc, dq = lc, q(0) = 0."""
+    h = dt / steps
+    q = 0
+    for _ in range(steps):
+        k1, c1 = fc(x, u, p), lc(x, u, p)
+        x2 = x + 0.5 * h * k1
+        k2, c2 = fc(x2, u, p), lc(x2, u, p)
+        x3 = x + 0.5 * h * k2
+        k3, c3 = fc(x3, u, p), lc(x3, u, p)
+        x4 = x + h * k3
+        k4, c4 = fc(x4, u, p), lc(x4, u, p)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        q = q + h / 6 * (c1 + 2 * c2 + 2 * c3 + c4)
+    return x, q
+
+
+class DoubleIntegrator:
+    """models/src/acceleration/double_integrator_model.rs; x = (x1, x2, x4, x5), p = (a1, a2)."""
+
+    LAMBDA = 0.01
+    continuous = True
+
+    def fc(self, x, u, p):
+        return ca.vertcat(x[2], x[3], u[0], u[1])
+
+    def lc(self, x, u, p):
+        return sum(x[i] ** 2 for i in range(4)) + sum(self.LAMBDA * u[i] ** 2 for i in range(2))
+
+    def f(self, x, u, p, dt):
+        return rk4_with_cost(self.fc, self.lc, x, u, p, dt)[0]
+
+    def l(self, x, u, p, dt):
+        return rk4_with_cost(self.fc, self.lc, x, u, p, dt)[1]
+
+    def rows(self, x, p):
+        return ca.vertcat(*braking_limits(x[0], x[2], p[0]), *braking_limits(x[1], x[3], p[1]))
+
+    def g(self, x, u, p, dt):
+        return self.rows(x, p)
+
+    def g_terminal(self, x, p):
+        return self.rows(x, p)
+
+
+class Robot:
+    """models/src/acceleration/robot_model.rs; x = (x1..x6), u = (u1..u3), p = (a1, a2, u3bar)."""
+
+    LAMBDA = 0.01
+    continuous = True
+
+    @staticmethod
+    def world_velocity(x):
+        c, s = ca.cos(x[2]), ca.sin(x[2])
+        return c * x[3] - s * x[4], s * x[3] + c * x[4]
+
+    def fc(self, x, u, p):
+        w0, w1 = self.world_velocity(x)
+        return ca.vertcat(w0, w1, x[5], u[0], u[1], u[2])
+
+    def lc(self, x, u, p):
+        return sum(x[i] ** 2 for i in range(6)) + sum(self.LAMBDA * u[i] ** 2 for i in range(3))
+
+    def f(self, x, u, p, dt):
+        return rk4_with_cost(self.fc, self.lc, x, u, p, dt)[0]
+
+    def l(self, x, u, p, dt):
+        return rk4_with_cost(self.fc, self.lc, x, u, p, dt)[1]
+
+    def rows(self, x, p):
+        w0, w1 = self.world_velocity(x)
+        return ca.vertcat(
+            *braking_limits(x[0], x[3], p[0]),
+            *braking_limits(x[1], x[4], p[1]),
+            *braking_limits(x[0], w0, p[0]),
+            *braking_limits(x[1], w1, p[1]),
+            *braking_limits(x[2], x[5], p[2]),
+            x[3] * x[3] + x[4] * x[4],
+        )
+
+    def g(self, x, u, p, dt):
+        return self.rows(x, p)
+
+    def g_terminal(self, x, p):
+        return self.rows(x, p)
+
+
+class Augmented:
+    """models/src/path_following/augmented_model.rs; z = (x1, x2, x3, theta), w = (u1, u2, u3, v),
+    p = (tau, q1, q2, q3, qhat, r1, r2, r3, rhat, theta_c, c_{j,i} for j = 1..3, i = 0..5)."""
+
+    DEGREE = 5
+    NC = DEGREE + 1
+    TAU, Q, R, CENTRE, COEFFICIENTS = 0, 1, 5, 9, 10
+    continuous = False
+
+    def path(self, theta, p):
+        s = theta - p[self.CENTRE]
+        value, slope = [], []
+        for j in range(3):
+            v, d = 0, 0
+            for i in reversed(range(self.NC)):
+                d = d * s + v
+                v = v * s + p[self.COEFFICIENTS + j * self.NC + i]
+            value.append(v)
+            slope.append(d)
+        return value, slope
+
+    @staticmethod
+    def reference_control(x3, dp, v, tau):
+        u3 = dp[2] * v
+        h = 0.5 * tau * u3
+        m = x3 + h
+        k = v / sinc(h)
+        return [
+            k * (ca.cos(m) * dp[0] + ca.sin(m) * dp[1]),
+            k * (ca.cos(m) * dp[1] - ca.sin(m) * dp[0]),
+            u3,
+        ]
+
+    def f(self, z, w, p, dt):
+        tau = p[self.TAU]
+        planar = planar_exact_step(z[0], z[1], z[2], w[0], w[1], w[2], tau)
+        return ca.vertcat(*planar, z[3] + tau * w[3])
+
+    def l(self, z, w, p, dt):
+        point, slope = self.path(z[3], p)
+        u_ref = self.reference_control(z[2], slope, w[3], p[self.TAU])
+        cost = p[self.Q + 3] * z[3] ** 2 + p[self.R + 3] * w[3] ** 2
+        for i in range(3):
+            e = z[i] - point[i]
+            du = w[i] - u_ref[i]
+            cost += p[self.Q + i] * e * e + p[self.R + i] * du * du
+        return cost
+
+    def g(self, z, w, p, dt):
+        return ca.SX(0, 1)
+
+    def g_terminal(self, x, p):
+        return ca.SX(0, 1)
+
+
+class Arm:
+    """The closed form of models/src/arm/lagrangian_model.rs (rods of 1 kg, 0.5 m)."""
+
+    N = 3
+    TAU = 0.1
+    MASSES = [1.0, 1.0, 1.0]
+    LENGTHS = [0.5, 0.5, 0.5]
+    GRAVITY = 9.81
+    Q_WEIGHT, R_WEIGHT, S_WEIGHT = 200.0, 20.0, 1.0
+    continuous = False
+
+    def com(self, i):
+        return 0.5 * self.LENGTHS[i]
+
+    def rod_inertia(self, i):
+        return self.MASSES[i] * self.LENGTHS[i] ** 2 / 12
+
+    def coefficients(self):
+        m, l = self.MASSES, self.LENGTHS
+        r1, r2, r3 = self.com(0), self.com(1), self.com(2)
+        i1, i2, i3 = self.rod_inertia(0), self.rod_inertia(1), self.rod_inertia(2)
+        a3 = i3 + m[2] * r3 * r3
+        a2 = i2 + m[1] * r2 * r2 + m[2] * l[1] * l[1] + a3
+        a1 = i1 + m[0] * r1 * r1 + (m[1] + m[2]) * l[0] * l[0] + a2
+        h12 = (m[1] * r2 + m[2] * l[1]) * l[0]
+        h13 = m[2] * l[0] * r3
+        h23 = m[2] * l[1] * r3
+        return [a1, a2, a3], h12, h13, h23
+
+    def mass_matrix(self, q):
+        a, h12, h13, h23 = self.coefficients()
+        c2, c3, c23 = ca.cos(q[1]), ca.cos(q[2]), ca.cos(q[1] + q[2])
+        m11 = a[0] + 2 * h12 * c2 + 2 * h13 * c23 + 2 * h23 * c3
+        m12 = a[1] + h12 * c2 + h13 * c23 + 2 * h23 * c3
+        m13 = a[2] + h13 * c23 + h23 * c3
+        m22 = a[1] + 2 * h23 * c3
+        m23 = a[2] + h23 * c3
+        m33 = a[2]
+        return [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]]
+
+    def mass_matrix_partials(self, q):
+        _, h12, h13, h23 = self.coefficients()
+        s2, s3, s23 = ca.sin(q[1]), ca.sin(q[2]), ca.sin(q[1] + q[2])
+        d2_11 = -2 * (h12 * s2 + h13 * s23)
+        d2_12 = -(h12 * s2 + h13 * s23)
+        d2_13 = -h13 * s23
+        d3_11 = -2 * (h13 * s23 + h23 * s3)
+        d3_12 = -(h13 * s23 + 2 * h23 * s3)
+        d3_13 = -(h13 * s23 + h23 * s3)
+        d3_22 = -2 * h23 * s3
+        d3_23 = -h23 * s3
+        zero = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]
+        return [
+            zero,
+            [[d2_11, d2_12, d2_13], [d2_12, 0, 0], [d2_13, 0, 0]],
+            [[d3_11, d3_12, d3_13], [d3_12, d3_22, d3_23], [d3_13, d3_23, 0]],
+        ]
+
+    def coriolis_matrix(self, q, qd):
+        dm = self.mass_matrix_partials(q)
+        n = self.N
+        c = [[0] * n for _ in range(n)]
+        for i in range(n):
+            for j in range(n):
+                for k in range(n):
+                    c[i][j] += 0.5 * (dm[k][i][j] + dm[j][i][k] - dm[i][j][k]) * qd[k]
+        return c
+
+    def gravity_torques(self, q):
+        m, l, g = self.MASSES, self.LENGTHS, self.GRAVITY
+        c1, c12, c123 = ca.cos(q[0]), ca.cos(q[0] + q[1]), ca.cos(q[0] + q[1] + q[2])
+        g3 = g * m[2] * self.com(2) * c123
+        g2 = g * (m[1] * self.com(1) + m[2] * l[1]) * c12 + g3
+        g1 = g * (m[0] * self.com(0) + (m[1] + m[2]) * l[0]) * c1 + g2
+        return [g1, g2, g3]
+
+    @staticmethod
+    def mat_vec(a, w):
+        return [sum(a[i][k] * w[k] for k in range(3)) for i in range(3)]
+
+    def inverse_dynamics(self, q, qd, qdd):
+        inertial = self.mat_vec(self.mass_matrix(q), qdd)
+        coriolis = self.mat_vec(self.coriolis_matrix(q, qd), qd)
+        gravity = self.gravity_torques(q)
+        return [inertial[i] + coriolis[i] + gravity[i] for i in range(3)]
+
+    @staticmethod
+    def solve_spd(a, b):
+        """A = L D L^T without pivoting, as the Lagrangian model file does."""
+        n = 3
+        low = [[0] * n for _ in range(n)]
+        d = [0] * n
+        for j in range(n):
+            dj = a[j][j]
+            for k in range(j):
+                dj = dj - low[j][k] * low[j][k] * d[k]
+            d[j] = dj
+            for i in range(j + 1, n):
+                lij = a[i][j]
+                for k in range(j):
+                    lij = lij - low[i][k] * low[j][k] * d[k]
+                low[i][j] = lij / dj
+        y = [0] * n
+        for i in range(n):
+            y[i] = b[i]
+            for k in range(i):
+                y[i] = y[i] - low[i][k] * y[k]
+        sol = [0] * n
+        for i in reversed(range(n)):
+            sol[i] = y[i] / d[i]
+            for k in range(i + 1, n):
+                sol[i] = sol[i] - low[k][i] * sol[k]
+        return sol
+
+    def forward_dynamics(self, q, qd, gamma):
+        coriolis = self.mat_vec(self.coriolis_matrix(q, qd), qd)
+        gravity = self.gravity_torques(q)
+        rhs = [gamma[i] - coriolis[i] - gravity[i] for i in range(3)]
+        return self.solve_spd(self.mass_matrix(q), rhs)
+
+    def end_effector(self, q):
+        angle, tip = 0, [0, 0]
+        for i in range(3):
+            angle = angle + q[i]
+            tip[0] = tip[0] + self.LENGTHS[i] * ca.cos(angle)
+            tip[1] = tip[1] + self.LENGTHS[i] * ca.sin(angle)
+        return tip
+
+    def tracking(self, q, p):
+        tip = self.end_effector(q)
+        return self.Q_WEIGHT * ((tip[0] - p[1]) ** 2 + (tip[1] - p[2]) ** 2)
+
+
+class NewtonEuler(Arm):
+    """models/src/arm/newton_euler_model.rs: x = (q, u_prev), u = joint speeds, p = (phi, x*)."""
+
+    def motion(self, x, u):
+        q = [x[i] for i in range(3)]
+        qd = [0.5 * (u[i] + x[3 + i]) for i in range(3)]
+        qdd = [(u[i] - x[3 + i]) / self.TAU for i in range(3)]
+        return q, qd, qdd
+
+    def f(self, x, u, p, dt):
+        return ca.vertcat(*[x[i] + self.TAU * u[i] for i in range(3)], *[u[i] for i in range(3)])
+
+    def l(self, x, u, p, dt):
+        q, qd, qdd = self.motion(x, u)
+        gamma = self.inverse_dynamics(q, qd, qdd)
+        cost = self.tracking(q, p)
+        for i in range(3):
+            cost += self.R_WEIGHT * u[i] ** 2 + p[0] * self.S_WEIGHT * gamma[i] ** 2
+        return cost
+
+    def g(self, x, u, p, dt):
+        q, qd, qdd = self.motion(x, u)
+        return ca.vertcat(*self.inverse_dynamics(q, qd, qdd))
+
+    def g_terminal(self, x, p):
+        return ca.SX(0, 1)
+
+
+class Lagrangian(Arm):
+    """models/src/arm/lagrangian_model.rs: x = (q, qd), u = joint torques, p = (phi, x*)."""
+
+    def f(self, x, u, p, dt):
+        q = [x[i] for i in range(3)]
+        qd = [x[3 + i] for i in range(3)]
+        qdd = self.forward_dynamics(q, qd, [u[i] for i in range(3)])
+        t = self.TAU
+        return ca.vertcat(
+            *[q[i] + t * qd[i] + 0.5 * t * t * qdd[i] for i in range(3)],
+            *[qd[i] + t * qdd[i] for i in range(3)],
+        )
+
+    def l(self, x, u, p, dt):
+        q = [x[i] for i in range(3)]
+        cost = self.tracking(q, p)
+        for i in range(3):
+            cost += self.R_WEIGHT * x[3 + i] ** 2 + p[0] * self.S_WEIGHT * u[i] ** 2
+        return cost
+
+    def g(self, x, u, p, dt):
+        return ca.SX(0, 1)
+
+    def g_terminal(self, x, p):
+        return ca.SX(0, 1)
+
+
+MODELS = {
+    "holonomic": Holonomic,
+    "double_integrator": DoubleIntegrator,
+    "robot": Robot,
+    "augmented": Augmented,
+    "newton_euler": NewtonEuler,
+    "lagrangian": Lagrangian,
+}
+
+
+# ----------------------------------------------------------------------------------------
+# The OCP as one NLP.
+
+
+def lower(values):
+    return [(-INF if b is None else b) for b in values]
+
+
+def upper(values):
+    return [(INF if b is None else b) for b in values]
+
+
+class Ocp:
+    """The multiple-shooting NLP of one scenario, w = (x_0, u_0, ..., x_{N-1}, u_{N-1}, x_N),
+    with parameters P = (x_hat, p_0, ..., p_N)."""
+
+    def __init__(self, sc, opts):
+        self.sc = sc
+        model = MODELS[sc["model"]]()
+        nx, nu, np_, n = sc["nx"], sc["nu"], sc["np"], sc["horizon"]
+        self.nx, self.nu, self.np, self.n = nx, nu, np_, n
+        dt = sc["dt"] or 0.0
+        self.model, self.dt = model, dt
+        nz = nx + nu
+        w = ca.SX.sym("w", n * nz + nx)
+        P = ca.SX.sym("P", nx + (n + 1) * np_)
+        xs = [w[k * nz : k * nz + nx] for k in range(n + 1)]
+        us = [w[k * nz + nx : (k + 1) * nz] for k in range(n)]
+        ps = [P[nx + k * np_ : nx + (k + 1) * np_] for k in range(n + 1)]
+        J = 0
+        g, lbg, ubg = [], [], []
+        # Which rows of g go into the NLP, per stage: only those with a finite side (nmpc
+        # drops rows without finite bounds from its QPs too).
+        self.g_blocks = []  # (kind, k, [row indices]) in NLP order, for shifting duals
+        for k in range(n):
+            J += model.l(xs[k], us[k], ps[k], dt)
+            g.append(xs[k + 1] - model.f(xs[k], us[k], ps[k], dt))
+            lbg += [0.0] * nx
+            ubg += [0.0] * nx
+            self.g_blocks.append(("dyn", k, list(range(nx))))
+            lo, hi = lower(sc["path_lower"][k]), upper(sc["path_upper"][k])
+            rows = [i for i in range(sc["ng"]) if math.isfinite(lo[i]) or math.isfinite(hi[i])]
+            if rows:
+                gk = model.g(xs[k], us[k], ps[k], dt)
+                g.append(ca.vertcat(*[gk[i] for i in rows]))
+                lbg += [lo[i] for i in rows]
+                ubg += [hi[i] for i in rows]
+            self.g_blocks.append(("path", k, rows))
+        lo, hi = lower(sc["terminal_lower"]), upper(sc["terminal_upper"])
+        rows = [i for i in range(sc["ngt"]) if math.isfinite(lo[i]) or math.isfinite(hi[i])]
+        if rows:
+            gt = model.g_terminal(xs[n], ps[n])
+            g.append(ca.vertcat(*[gt[i] for i in rows]))
+            lbg += [lo[i] for i in rows]
+            ubg += [hi[i] for i in rows]
+        self.g_blocks.append(("terminal", n, rows))
+        # Initial condition as the equality bounds of x_0 below (IPOPT removes fixed
+        # variables), so no row for it.
+        self.lbg, self.ubg = np.array(lbg), np.array(ubg)
+        lbw, ubw = [], []
+        for k in range(n + 1):
+            lbw += lower(sc["state_lower"][k])
+            ubw += upper(sc["state_upper"][k])
+            if k < n:
+                lbw += lower(sc["control_lower"][k])
+                ubw += upper(sc["control_upper"][k])
+        self.lbw, self.ubw = np.array(lbw), np.array(ubw)
+        s = sc["settings"]
+        ipopt = {
+            "print_level": 0,
+            "tol": s["tol_stationarity"],
+            "dual_inf_tol": s["tol_stationarity"],
+            "constr_viol_tol": s["tol_primal"],
+            "compl_inf_tol": s["tol_complementarity"],
+            "max_iter": 3000,
+            "sb": "yes",
+        }
+        if opts.warm == "primal-dual":
+            ipopt.update(
+                {
+                    "warm_start_init_point": "yes",
+                    "warm_start_bound_push": 1e-9,
+                    "warm_start_bound_frac": 1e-9,
+                    "warm_start_slack_bound_push": 1e-9,
+                    "warm_start_slack_bound_frac": 1e-9,
+                    "warm_start_mult_bound_push": 1e-9,
+                    "mu_init": 1e-5,
+                }
+            )
+        nlp = {"x": w, "p": P, "f": J, "g": ca.vertcat(*g) if g else ca.SX(0, 1)}
+        self.solver = ca.nlpsol("peer", "ipopt", nlp, {"ipopt": ipopt, "print_time": False})
+        self.w, self.P = w, P
+        # One step of the dynamics, for the warm start's propagated last state.
+        x, u, p = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", np_)
+        self.step = ca.Function("step", [x, u, p], [model.f(x, u, p, dt)])
+        self.objective = ca.Function("objective", [w, P], [J])
+
+    def params(self, step, x_hat):
+        stages = self.sc["params"][step if self.sc["params_per_step"] else 0]
+        return np.concatenate([np.array(x_hat, dtype=float)] + [np.array(p, dtype=float) for p in stages])
+
+    def cold_guess(self, x_hat):
+        """nmpc's cold start: every state x_hat, controls zero, projected onto the bounds."""
+        nz = self.nx + self.nu
+        w0 = np.zeros(self.n * nz + self.nx)
+        for k in range(self.n + 1):
+            w0[k * nz : k * nz + self.nx] = x_hat
+        return np.clip(w0, self.lbw, self.ubw)
+
+    def shift(self, w, lam_w, lam_g, P):
+        """The previous solution shifted by one stage (nmpc's ShiftPropagate)."""
+        nx, nu, n = self.nx, self.nu, self.n
+        nz = nx + nu
+        w = np.array(w).ravel()
+        new = w.copy()
+        new[: (n - 1) * nz] = w[nz : n * nz]
+        new[(n - 1) * nz : (n - 1) * nz + nx] = w[n * nz :]
+        x_last = new[(n - 1) * nz : (n - 1) * nz + nx]
+        u_last = new[(n - 1) * nz + nx : n * nz]
+        p_last = P[nx + (n - 1) * self.np : nx + n * self.np]
+        nxt = np.array(self.step(x_last, u_last, p_last)).ravel()
+        if np.all(np.isfinite(nxt)):
+            new[n * nz :] = nxt
+        lw = np.array(lam_w).ravel()
+        new_lw = lw.copy()
+        new_lw[: (n - 1) * nz] = lw[nz : n * nz]
+        new_lw[(n - 1) * nz : (n - 1) * nz + nx] = lw[n * nz :]
+        lg = np.array(lam_g).ravel()
+        # The duals of g are laid out block by block (dynamics, path per stage, terminal);
+        # stage k takes stage k+1's blocks (rows of different stages may differ).
+        offsets, at = {}, 0
+        for kind, k, rows in self.g_blocks:
+            offsets[(kind, k)] = (at, rows)
+            at += len(rows)
+        new_lg = lg.copy()
+        for kind in ("dyn", "path"):
+            for k in range(n - 1):
+                dst, rd = offsets[(kind, k)]
+                src, rs = offsets[(kind, k + 1)]
+                if rd == rs and rd:
+                    new_lg[dst : dst + len(rd)] = lg[src : src + len(rs)]
+        return new, new_lw, new_lg
+
+
+def solve_loop(sc, opts):
+    ocp = Ocp(sc, opts)
+    nx, n = ocp.nx, ocp.n
+    results = []
+    prev = None
+    for step, x_hat in enumerate(sc["states"]):
+        x_hat = np.array(x_hat, dtype=float)
+        P = ocp.params(step, x_hat)
+        lbw, ubw = ocp.lbw.copy(), ocp.ubw.copy()
+        lbw[:nx] = x_hat
+        ubw[:nx] = x_hat
+        args = {"p": P, "lbx": lbw, "ubx": ubw, "lbg": ocp.lbg, "ubg": ocp.ubg}
+        if prev is None or opts.warm == "none":
+            args["x0"] = ocp.cold_guess(x_hat)
+        else:
+            w0, lw0, lg0 = ocp.shift(prev["x"], prev["lam_x"], prev["lam_g"], P)
+            w0[:nx] = x_hat
+            args["x0"] = np.clip(w0, lbw, ubw)
+            if opts.warm == "primal-dual":
+                args["lam_x0"] = lw0
+                args["lam_g0"] = lg0
+        t = time.perf_counter()
+        sol = ocp.solver(**args)
+        wall = time.perf_counter() - t
+        st = ocp.solver.stats()
+        prev = sol
+        results.append(
+            {
+                "objective": float(sol["f"]),
+                "iterations": int(st.get("iter_count", -1)),
+                "success": bool(st.get("success", False)),
+                "status": st.get("return_status", "?"),
+                "cpu_us": 1e6 * float(st.get("t_proc_total", wall)),
+                "wall_us": 1e6 * float(st.get("t_wall_total", wall)),
+                "python_wall_us": 1e6 * wall,
+            }
+        )
+    return results
+
+
+def relative(a, b):
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+def report(sc, res):
+    ours = sc["ours"]
+    n = len(res)
+    rel = [relative(r["objective"], v) for r, v in zip(res, ours["objective"]) if v is not None]
+    ok_ours = sum(1 for s in ours["status"] if s == "Solved")
+    ok_peer = sum(1 for r in res if r["success"])
+    ours_cpu = statistics.median(ours["cpu_us"])
+    peer_cpu = statistics.median(r["cpu_us"] for r in res)
+    ours_wall = statistics.median(ours["wall_us"])
+    peer_wall = statistics.median(r["wall_us"] for r in res)
+    within = sum(1 for x in rel if x <= 1e-6)
+    lower_peer = sum(1 for r, v in zip(res, ours["objective"]) if v is not None and r["objective"] < v * (1 - 1e-6))
+    return {
+        "name": sc["name"],
+        "description": sc["description"],
+        "backend": sc["backend"],
+        "solves": n,
+        "solved_ours": ok_ours,
+        "solved_ipopt": ok_peer,
+        "rel_max": max(rel) if rel else float("nan"),
+        "rel_median": statistics.median(rel) if rel else float("nan"),
+        "within_1e-6": within,
+        "ipopt_lower": lower_peer,
+        "its_ours": statistics.mean(ours["iterations"]),
+        "its_ipopt": statistics.mean(r["iterations"] for r in res),
+        "cpu_us_ours": ours_cpu,
+        "cpu_us_ipopt": peer_cpu,
+        "wall_us_ours": ours_wall,
+        "wall_us_ipopt": peer_wall,
+        "ratio_cpu": peer_cpu / ours_cpu,
+        "ratio_wall": peer_wall / ours_wall,
+    }
+
+
+def print_table(rows):
+    print(
+        "| scenario | solves | solved (nmpc / IPOPT) | rel. obj. diff max / median | "
+        "≤ 1e-6 | IPOPT lower | SQP its (mean) | IPOPT its (mean) | nmpc median µs (CPU / wall) | "
+        "IPOPT median µs (CPU / wall) | ratio (CPU / wall) |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        print(
+            f"| {r['name']} ({r['backend']}) | {r['solves']} | {r['solved_ours']} / {r['solved_ipopt']} | "
+            f"{r['rel_max']:.1e} / {r['rel_median']:.1e} | {r['within_1e-6']} | {r['ipopt_lower']} | "
+            f"{r['its_ours']:.2f} | {r['its_ipopt']:.1f} | {r['cpu_us_ours']:.1f} / {r['wall_us_ours']:.1f} | "
+            f"{r['cpu_us_ipopt']:.0f} / {r['wall_us_ipopt']:.0f} | {r['ratio_cpu']:.1f}× / {r['ratio_wall']:.1f}× |"
+        )
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("loops", help="JSON written by the peer_export example")
+    ap.add_argument("--warm", choices=["primal-dual", "primal", "none"], default="primal-dual")
+    ap.add_argument("--json", help="also write the per-scenario summary and per-solve results here")
+    ap.add_argument("--only", nargs="*", default=[], help="scenario name filters")
+    opts = ap.parse_args()
+    with open(opts.loops) as fh:
+        data = json.load(fh)
+    rows, detail = [], {}
+    for sc in data["scenarios"]:
+        if opts.only and not any(f in sc["name"] for f in opts.only):
+            continue
+        t = time.perf_counter()
+        res = solve_loop(sc, opts)
+        row = report(sc, res)
+        rows.append(row)
+        detail[sc["name"]] = res
+        print(
+            f"{sc['name']}: {len(res)} IPOPT solves in {time.perf_counter() - t:.1f} s",
+            file=sys.stderr,
+        )
+    print(f"\nCasADi {ca.__version__} + IPOPT, warm start: {opts.warm}\n")
+    print_table(rows)
+    if opts.json:
+        with open(opts.json, "w") as fh:
+            json.dump({"summary": rows, "solves": detail}, fh)
+
+
+if __name__ == "__main__":
+    main()
