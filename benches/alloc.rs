@@ -12,6 +12,7 @@
 //! cargo bench --bench alloc            # ~1 min
 //! cargo bench --bench alloc -- ch5     # scenarios whose name contains "ch5"
 //! ```
+#![warn(missing_docs)]
 
 mod support;
 

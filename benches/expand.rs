@@ -16,6 +16,7 @@
 //! ```sh
 //! cargo bench --bench expand     # ~2 min
 //! ```
+#![warn(missing_docs)]
 
 use std::time::Duration;
 

@@ -12,6 +12,7 @@
 //! NMPC_BENCH_CLOCK=cpu cargo bench --bench scaling            # ~3 min
 //! NMPC_BENCH_CLOCK=cpu cargo bench --bench scaling -- n100    # one horizon
 //! ```
+#![warn(missing_docs)]
 
 mod support;
 

@@ -26,6 +26,7 @@
 //! python3 benches/medians.py                                    # table of the medians
 //! ```
 //! `NMPC_BENCH_CLOCK=cpu` times by the thread's CPU clock instead of wall time.
+#![warn(missing_docs)]
 
 mod support;
 

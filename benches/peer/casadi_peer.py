@@ -515,12 +515,13 @@ class Ocp:
                 ubw += upper(sc["control_upper"][k])
         self.lbw, self.ubw = np.array(lbw), np.array(ubw)
         s = sc["settings"]
+        scale = opts.tol_scale
         ipopt = {
             "print_level": 0,
-            "tol": s["tol_stationarity"],
-            "dual_inf_tol": s["tol_stationarity"],
-            "constr_viol_tol": s["tol_primal"],
-            "compl_inf_tol": s["tol_complementarity"],
+            "tol": scale * s["tol_stationarity"],
+            "dual_inf_tol": scale * s["tol_stationarity"],
+            "constr_viol_tol": scale * s["tol_primal"],
+            "compl_inf_tol": scale * s["tol_complementarity"],
             "max_iter": 3000,
             "sb": "yes",
         }
@@ -624,6 +625,19 @@ def solve_loop(sc, opts):
                 "success": bool(st.get("success", False)),
                 "status": st.get("return_status", "?"),
                 "cpu_us": 1e6 * float(st.get("t_proc_total", wall)),
+                # CPU time in CasADi's function evaluations (objective, constraints and
+                # their derivatives) within that total.
+                "eval_cpu_us": 1e6
+                * sum(
+                    float(st.get(k, 0.0))
+                    for k in (
+                        "t_proc_nlp_f",
+                        "t_proc_nlp_g",
+                        "t_proc_nlp_grad_f",
+                        "t_proc_nlp_jac_g",
+                        "t_proc_nlp_hess_l",
+                    )
+                ),
                 "wall_us": 1e6 * float(st.get("t_wall_total", wall)),
                 "python_wall_us": 1e6 * wall,
             }
@@ -643,8 +657,10 @@ def report(sc, res):
     ok_peer = sum(1 for r in res if r["success"])
     ours_cpu = statistics.median(ours["cpu_us"])
     peer_cpu = statistics.median(r["cpu_us"] for r in res)
+    eval_share = sum(r["eval_cpu_us"] for r in res) / max(sum(r["cpu_us"] for r in res), 1e-300)
     ours_wall = statistics.median(ours["wall_us"])
     peer_wall = statistics.median(r["wall_us"] for r in res)
+    absolute = [abs(r["objective"] - v) for r, v in zip(res, ours["objective"]) if v is not None]
     within = sum(1 for x in rel if x <= 1e-6)
     lower_peer = sum(1 for r, v in zip(res, ours["objective"]) if v is not None and r["objective"] < v * (1 - 1e-6))
     return {
@@ -656,6 +672,7 @@ def report(sc, res):
         "solved_ipopt": ok_peer,
         "rel_max": max(rel) if rel else float("nan"),
         "rel_median": statistics.median(rel) if rel else float("nan"),
+        "abs_max": max(absolute) if absolute else float("nan"),
         "within_1e-6": within,
         "ipopt_lower": lower_peer,
         "its_ours": statistics.mean(ours["iterations"]),
@@ -664,6 +681,7 @@ def report(sc, res):
         "cpu_us_ipopt": peer_cpu,
         "wall_us_ours": ours_wall,
         "wall_us_ipopt": peer_wall,
+        "ipopt_eval_share": eval_share,
         "ratio_cpu": peer_cpu / ours_cpu,
         "ratio_wall": peer_wall / ours_wall,
     }
@@ -671,17 +689,18 @@ def report(sc, res):
 
 def print_table(rows):
     print(
-        "| scenario | solves | solved (nmpc / IPOPT) | rel. obj. diff max / median | "
+        "| scenario | solves | solved (nmpc / IPOPT) | rel. obj. diff max / median | abs. max | "
         "≤ 1e-6 | IPOPT lower | SQP its (mean) | IPOPT its (mean) | nmpc median µs (CPU / wall) | "
-        "IPOPT median µs (CPU / wall) | ratio (CPU / wall) |"
+        "IPOPT median µs (CPU / wall) | IPOPT in CasADi evaluations | ratio (CPU / wall) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         print(
             f"| {r['name']} ({r['backend']}) | {r['solves']} | {r['solved_ours']} / {r['solved_ipopt']} | "
-            f"{r['rel_max']:.1e} / {r['rel_median']:.1e} | {r['within_1e-6']} | {r['ipopt_lower']} | "
+            f"{r['rel_max']:.1e} / {r['rel_median']:.1e} | {r['abs_max']:.1e} | {r['within_1e-6']} | {r['ipopt_lower']} | "
             f"{r['its_ours']:.2f} | {r['its_ipopt']:.1f} | {r['cpu_us_ours']:.1f} / {r['wall_us_ours']:.1f} | "
-            f"{r['cpu_us_ipopt']:.0f} / {r['wall_us_ipopt']:.0f} | {r['ratio_cpu']:.1f}× / {r['ratio_wall']:.1f}× |"
+            f"{r['cpu_us_ipopt']:.0f} / {r['wall_us_ipopt']:.0f} | {100 * r['ipopt_eval_share']:.0f}% | "
+            f"{r['ratio_cpu']:.1f}× / {r['ratio_wall']:.1f}× |"
         )
 
 
@@ -689,6 +708,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("loops", help="JSON written by the peer_export example")
     ap.add_argument("--warm", choices=["primal-dual", "primal", "none"], default="primal-dual")
+    ap.add_argument(
+        "--tol-scale",
+        type=float,
+        default=1.0,
+        help="multiply IPOPT's tolerances (default: nmpc's SQP tolerances) by this factor",
+    )
     ap.add_argument("--json", help="also write the per-scenario summary and per-solve results here")
     ap.add_argument("--only", nargs="*", default=[], help="scenario name filters")
     opts = ap.parse_args()
@@ -707,7 +732,10 @@ def main():
             f"{sc['name']}: {len(res)} IPOPT solves in {time.perf_counter() - t:.1f} s",
             file=sys.stderr,
         )
-    print(f"\nCasADi {ca.__version__} + IPOPT, warm start: {opts.warm}\n")
+    print(
+        f"\nCasADi {ca.__version__} + IPOPT, warm start: {opts.warm}, "
+        f"tolerances × {opts.tol_scale:g}\n"
+    )
     print_table(rows)
     if opts.json:
         with open(opts.json, "w") as fh:

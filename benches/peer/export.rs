@@ -11,6 +11,7 @@
 //! `n − 1`, solve 0 cold, as in the loop) with the backend that recorded it; the time of a
 //! solve is its median over the repetitions, by wall clock and by the thread's CPU clock.
 //! Non-finite bounds are written as `null`.
+#![warn(missing_docs)]
 
 #[path = "../support/mod.rs"]
 mod support;

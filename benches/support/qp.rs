@@ -144,8 +144,8 @@ pub fn first_qp<M: Model>(
     }
     let mut next = vec![0.0; nx];
     model.dynamics(
-        &w[d.x(n - 1)].to_vec(),
-        &w[d.u(n - 1)].to_vec(),
+        &w[d.x(n - 1)],
+        &w[d.u(n - 1)],
         ocp.stage_params_of(n - 1),
         dt,
         &mut next,

@@ -1,0 +1,77 @@
+//! One pass of warm-started solves along a recorded thesis loop, for profilers.
+//!
+//! ```sh
+//! cargo build --release --example profile
+//! valgrind --tool=callgrind --toggle-collect='*profile_loop*' \
+//!     target/release/examples/profile ch5_sinusoid_n28 riccati
+//! callgrind_annotate --inclusive=yes callgrind.out.<pid> | head -60
+//! ```
+//!
+//! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
+//! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).
+//! Only `profile_loop` is collected: the loop's recording at set-up is not.
+#![warn(missing_docs)]
+
+#[path = "support/mod.rs"]
+mod support;
+
+use std::hint::black_box;
+
+use nmpc::{ClarabelQp, Model, QpSolver, RiccatiQp, SqpMode};
+use support::Replay;
+
+/// Solves every recorded state once, in order (solve 0 cold, the others warm-started).
+#[inline(never)]
+fn profile_loop<M: Model + Clone, Q: QpSolver>(r: &Replay<M>, sqp: &mut nmpc::Sqp<M, Q>) -> f64 {
+    let mut total = 0.0;
+    for n in 0..r.len() {
+        total += r.solve(sqp, n).objective;
+    }
+    total
+}
+
+fn run<M: Model + Clone>(r: Replay<M>, backend: &str) {
+    let total = match backend {
+        "riccati" => {
+            let mut sqp = r.solver::<RiccatiQp>(r.riccati.clone().expect("riccati"), SqpMode::Full);
+            profile_loop(&r, &mut sqp)
+        }
+        "clarabel" => {
+            let mut sqp =
+                r.solver::<ClarabelQp>(r.clarabel.clone().expect("clarabel"), SqpMode::Full);
+            profile_loop(&r, &mut sqp)
+        }
+        other => panic!("unknown backend {other} (riccati or clarabel)"),
+    };
+    println!(
+        "{}: {} solves, Σ V_N = {}",
+        r.name,
+        r.len(),
+        black_box(total)
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (name, backend) = match args.as_slice() {
+        [n, b] => (n.as_str(), b.as_str()),
+        _ => {
+            eprintln!("usage: profile SCENARIO riccati|clarabel");
+            std::process::exit(2);
+        }
+    };
+    match name {
+        "ch3_holonomic_n2" => run(support::holonomic_n2(), backend),
+        "ch4_reduced_n25" => run(support::acceleration_reduced_n25(), backend),
+        "ch4_robot6_n25" => run(support::acceleration_robot_n25(), backend),
+        "ch4_robot6_free_n25" => run(support::acceleration_robot_free_n25(), backend),
+        "ch5_sinusoid_n28" => run(support::path_following_sinusoid_n28(), backend),
+        "ch5_square_n35" => run(support::path_following_square_n35(), backend),
+        "ch6_newton_euler_n20" => run(support::arm_newton_euler_n20(), backend),
+        "ch6_lagrangian_n20" => run(support::arm_lagrangian_n20(), backend),
+        other => {
+            eprintln!("unknown scenario {other}");
+            std::process::exit(2);
+        }
+    }
+}
