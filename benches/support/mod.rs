@@ -158,8 +158,11 @@ impl<M: Model + Clone> Replay<M> {
     pub fn check<Q: QpSolver>(&self, sqp: &mut Sqp<M, Q>) -> LoopStats {
         let mut stats = LoopStats::default();
         for n in 0..self.len() {
+            let start = thread_cpu_time();
             let sol = self.solve(sqp, n);
+            let cpu = thread_cpu_time().saturating_sub(start);
             stats.add(&sol, self.objectives[n]);
+            stats.cpu.push(cpu);
         }
         stats
     }
@@ -188,6 +191,8 @@ pub struct LoopStats {
     pub qp_solve: Duration,
     /// Time in the line search or step.
     pub globalization: Duration,
+    /// Thread CPU time of each solve (including parameter updates).
+    pub cpu: Vec<Duration>,
 }
 
 impl LoopStats {
@@ -215,19 +220,34 @@ impl LoopStats {
         self.globalization += t.globalization;
     }
 
-    /// A one-line summary: iterations and the mean time split in µs.
+    /// Quantile `q ∈ [0, 1]` of the per-solve CPU times, in µs (NaN without solves).
+    pub fn cpu_quantile(&self, q: f64) -> f64 {
+        let mut v: Vec<f64> = self.cpu.iter().map(|d| d.as_secs_f64() * 1e6).collect();
+        if v.is_empty() {
+            return f64::NAN;
+        }
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * q).round() as usize]
+    }
+
+    /// A one-line summary: iterations, the per-solve CPU time quantiles and the mean time
+    /// split in µs (wall clock, from the solver's own timing).
     pub fn summary(&self) -> String {
         let n = self.solves.max(1) as f64;
         let us = |d: Duration| d.as_secs_f64() * 1e6 / n;
         format!(
             "{} solves, {} not converged, SQP its/solve {:.2}, QP its/QP {:.1}, \
-             max rel. deviation from the recorded V_N {:.1e}; mean µs: total {:.1} = model {:.1} \
+             max rel. deviation from the recorded V_N {:.1e}; CPU µs per solve: median {:.1}, \
+             p90 {:.1}, max {:.1}; mean µs: total {:.1} = model {:.1} \
              + QP assembly {:.1} + QP solve {:.1} + globalisation {:.1} (+ rest {:.1})",
             self.solves,
             self.failures,
             self.iterations as f64 / n,
             self.qp_iterations as f64 / self.iterations.max(1) as f64,
             self.max_relative_deviation,
+            self.cpu_quantile(0.5),
+            self.cpu_quantile(0.9),
+            self.cpu_quantile(1.0),
             us(self.total),
             us(self.model),
             us(self.qp_assembly),
