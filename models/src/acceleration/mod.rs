@@ -62,9 +62,8 @@
 //! # The 6-state model
 //! With the thesis' x̄₃ = x̄₆ = 0 ([`Orientation::Fixed`]), x₃ = x₆ = 0 are state bounds on
 //! x₁..x_N, which forces u₃ = 0, and the model is (4.6) exactly (tested: same
-//! trajectories and value function as the reduced model). These equality bounds are
-//! solved with clarabel: the Riccati backend does not resolve the multiplier of a bound
-//! with lower = upper accurately (see [`run_robot`]).
+//! trajectories and value function as the reduced model). The Riccati backend solves
+//! these equality bounds as equality rows (see [`run_robot`]).
 //!
 //! [`Orientation::Free`] lifts the restriction (the thesis' future work, §4.6), with
 //! bounds |x₃| ≤ x̄₃, |x₆| ≤ ω̄, |u₃| ≤ ū₃. Its admissible set is not known in closed form;

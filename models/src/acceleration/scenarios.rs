@@ -5,8 +5,8 @@ use nmpc::certificates::continuous::{growth_bound, maneuver_times, Part1Reading}
 use nmpc::certificates::monitor::{check_relaxed_lyapunov, MonitorSettings};
 use nmpc::certificates::quadrature::QuadratureSettings;
 use nmpc::{
-    simulate_with_plant, ClarabelQp, ClosedLoopRecord, Model, QpSolver, RiccatiQp, RiccatiSettings,
-    Simulation, Sqp, SqpSettings,
+    simulate_with_plant, ClosedLoopRecord, Model, QpSolver, RiccatiQp, RiccatiSettings, Simulation,
+    Sqp, SqpSettings,
 };
 
 use super::controller::{Orientation, RegulationSettings};
@@ -455,16 +455,13 @@ pub fn run_reduced_with<Q: QpSolver>(
     )
 }
 
-/// The closed loop of the 6-state model (2.45) from `x0`: with [`Orientation::Fixed`] on
-/// the clarabel QP backend, with [`Orientation::Free`] on the Riccati backend.
+/// The closed loop of the 6-state model (2.45) from `x0`, on the Riccati QP backend.
 ///
-/// Why not Riccati for both: the fixed orientation is the pair of equality bounds
-/// x₃ = x₆ = 0 (lower = upper) on every predicted state. The Riccati interior-point
-/// backend imposes each side as its own inequality row, whose slacks both tend to zero and
-/// whose multipliers both diverge; their difference, the bound's signed multiplier, loses
-/// its accuracy, the SQP's stationarity residual stays near 4·10⁻² (measured), and solves
-/// end at `MaxIterations` although the primal solution is right. Clarabel solves the same
-/// problem in 2 SQP iterations to a stationarity of 10⁻¹³.
+/// The fixed orientation is the pair of equality bounds x₃ = x₆ = 0 (lower = upper) on
+/// every predicted state; the Riccati backend imposes them as equality rows, and the SQP
+/// leaves the fixed variables out of the Hessian's convexification, so the solves take the
+/// reduced model's iterations (`runtime/tests/fixed_bounds.rs` checks both against the
+/// reduced model).
 ///
 /// The admissibility margin: with [`Orientation::Fixed`] that of the thesis' A for
 /// (x₁, x₂, ẋ₁, ẋ₂) (x₃ = x₆ = 0 are reported as metrics); with [`Orientation::Free`],
@@ -477,14 +474,7 @@ pub fn run_robot(
     x0: [f64; 6],
     length: RunLength,
 ) -> Result<ScenarioRun, ScenarioError> {
-    match orientation {
-        Orientation::Fixed { .. } => {
-            run_robot_with::<ClarabelQp>(settings, orientation, x0, length, Default::default())
-        }
-        Orientation::Free(_) => {
-            run_robot_with::<RiccatiQp>(settings, orientation, x0, length, Default::default())
-        }
-    }
+    run_robot_with::<RiccatiQp>(settings, orientation, x0, length, Default::default())
 }
 
 /// [`run_robot`] with any QP backend.

@@ -33,6 +33,7 @@ use std::time::Instant;
 pub use self::clarabel::{ClarabelQp, ClarabelSettings};
 pub use self::riccati::{RiccatiQp, RiccatiSettings};
 use crate::layout::OcpDims;
+use crate::model::Model;
 
 /// Dimensions and structural non-zeros of the stage-structured QP, fixed at set-up.
 ///
@@ -114,6 +115,10 @@ pub struct QpSolution {
     pub terminal: Vec<f64>,
     /// Iterations the backend needed.
     pub iterations: u32,
+    /// Duality gap of the returned solution, an upper bound on how far its QP objective
+    /// may lie above the optimum (`sᵀλ` for an interior-point backend; `0` for a backend
+    /// that does not report it). The SQP's line search allows for it.
+    pub gap: f64,
 }
 
 impl QpSolution {
@@ -126,6 +131,7 @@ impl QpSolution {
             path: vec![0.0; dims.horizon * dims.ng],
             terminal: vec![0.0; dims.ngt],
             iterations: 0,
+            gap: 0.0,
         }
     }
 }
@@ -178,12 +184,42 @@ pub trait QpSolver: Sized {
         settings: &Self::Settings,
     ) -> Result<Self, QpError>;
 
+    /// Builds the backend for the QPs of model `M` (what [`crate::Sqp`] calls): backends
+    /// may specialise their kernels for `M`'s dimensions, which are compile-time constants
+    /// there. The default is [`QpSolver::new`].
+    fn for_model<M: Model>(
+        structure: &QpStructure,
+        initial: &QpData<'_>,
+        settings: &Self::Settings,
+    ) -> Result<Self, QpError> {
+        Self::new(structure, initial, settings)
+    }
+
     /// Replaces every value of the QP.
     fn update(&mut self, data: &QpData<'_>) -> Result<(), QpError>;
 
     /// Replaces only `r_0`, the right-hand side of `Δx_0 = r_0` (length `NX`).
     fn update_initial_residual(&mut self, r0: &[f64]) -> Result<(), QpError>;
 
+    /// Offers a guess of the next solution's multipliers (the SQP passes its current
+    /// multipliers, shifted along with the primal iterate between samples), valid until the
+    /// next [`QpSolver::update`]. Backends that can warm-start use it; the default ignores
+    /// it.
+    fn warm_start(&mut self, _guess: &QpGuess<'_>) {}
+
     /// Solves the current QP into `out`, stopping at `deadline` if one is given.
     fn solve(&mut self, deadline: Option<Instant>, out: &mut QpSolution) -> QpStatus;
+}
+
+/// A guess of a QP's multipliers, in the layout and sign convention of [`QpSolution`].
+#[derive(Clone, Copy, Debug)]
+pub struct QpGuess<'a> {
+    /// Equality multipliers `λ_0, …, λ_N`.
+    pub equality: &'a [f64],
+    /// Signed bound multipliers, one per variable.
+    pub bounds: &'a [f64],
+    /// Signed path constraint multipliers.
+    pub path: &'a [f64],
+    /// Signed terminal constraint multipliers.
+    pub terminal: &'a [f64],
 }

@@ -6,7 +6,8 @@
 //! `D = ∇Jᵀ Δw − ρ ‖c(w)‖₁` (Nocedal & Wright, Thm. 18.2), which is negative for
 //! `ρ > ‖multipliers‖∞` and a positive semidefinite QP Hessian; the penalty is raised to
 //! `penalty_factor · ‖multipliers‖∞` when it is below that (it never decreases within a
-//! solve). A step `α` is accepted when `φ(w + αΔw) ≤ φ(w) + η α D` (Armijo), allowing
+//! solve). Trial points are clamped to the bounds, as the step finally taken is. A step `α`
+//! is accepted when `φ(w + αΔw) ≤ φ(w) + η α D` (Armijo), allowing
 //! for rounding in `φ` itself.
 
 use std::time::Instant;
@@ -76,18 +77,28 @@ pub fn backtrack<M: Model>(
         .sum::<f64>()
         - *rho * infeasibility;
     // A non-negative slope means the step is no descent direction to working precision
-    // (near a solution); sufficient decrease is then only asked up to rounding.
+    // (near a solution); sufficient decrease is then only asked up to rounding. The slope
+    // bound `D` holds for the exact QP solution; the backend's solution may be worse by its
+    // duality gap `qp.gap` (`∇Jᵀ Δw ≤ −ΔwᵀHΔw + gap` from a feasible point), which is
+    // allowed for too: near a solution the remaining decrease is of the order of that gap,
+    // and asking for more rejects every step.
     let slope = slope.min(0.0);
     let rounding = 1e3 * f64::EPSILON * (1.0 + phi.abs());
     let mut alpha = 1.0;
     loop {
+        // The trial point is the point the SQP would take (`Sqp::solve` clamps the step
+        // to the bounds and restores `x_0 = x̂`): the QP keeps bounds only to its
+        // tolerance, and a variable fixed by `lower = upper` would otherwise add that
+        // tolerance, times `ρ`, to the merit of every trial and stall the search.
         for ((t, w), s) in trial.w.iter_mut().zip(&it.w).zip(&qp.step) {
             *t = w + alpha * s;
         }
+        bounds.clamp(&mut trial.w);
+        trial.w[d.x(0)].copy_from_slice(x0);
         if trial.values.evaluate(ocp, &trial.w) {
             let (infeasibility, _) = violation(&d, &trial.w, Some(x0), &trial.values, bounds);
             let phi_trial = trial.values.objective() + *rho * infeasibility;
-            if phi_trial <= phi + settings.armijo * alpha * slope + rounding {
+            if phi_trial <= phi + settings.armijo * alpha * slope + rounding + alpha * qp.gap {
                 return LineSearch::Accepted(alpha);
             }
         }

@@ -53,7 +53,9 @@ use self::line_search::{backtrack, LineSearch, Trial};
 use crate::layout::OcpDims;
 use crate::model::{Model, Sparsity};
 use crate::ocp::{Ocp, OcpError};
-use crate::qp::{ClarabelQp, QpData, QpError, QpSolution, QpSolver, QpStatus, QpStructure};
+use crate::qp::{
+    ClarabelQp, QpData, QpError, QpGuess, QpSolution, QpSolver, QpStatus, QpStructure,
+};
 use crate::solution::{KktResiduals, Multipliers, Solution, SolveError, SolveStatus, Timing};
 
 /// Why an [`Sqp`] could not be built.
@@ -425,6 +427,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             convexify(
                 &d,
                 &mut lin,
+                &bounds,
                 &mut stage_convexifier,
                 &mut terminal_convexifier,
                 &settings,
@@ -432,8 +435,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         }
         let mut qp_buffers = QpBuffers::new(&d);
         qp_buffers.fill(&d, &it.w, None, &lin, &bounds);
-        let qp =
-            Q::new(&structure, &qp_buffers.data(&lin), &qp_settings).map_err(SetupError::Qp)?;
+        let qp = Q::for_model::<M>(&structure, &qp_buffers.data(&lin), &qp_settings)
+            .map_err(SetupError::Qp)?;
 
         let empty = Report {
             status: SolveStatus::MaxIterations,
@@ -644,6 +647,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         convexify(
             &self.dims,
             &mut self.lin,
+            &self.bounds,
             &mut self.stage_convexifier,
             &mut self.terminal_convexifier,
             &self.settings,
@@ -651,7 +655,14 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         let x0 = with_x0.then_some(&self.x0[..]);
         self.qp_buffers
             .fill(&self.dims, &self.it.w, x0, &self.lin, &self.bounds);
-        self.qp.update(&self.qp_buffers.data(&self.lin))
+        self.qp.update(&self.qp_buffers.data(&self.lin))?;
+        self.qp.warm_start(&QpGuess {
+            equality: &self.it.equality,
+            bounds: &self.it.bounds,
+            path: &self.it.path,
+            terminal: &self.it.terminal,
+        });
+        Ok(())
     }
 
     /// Solves the OCP from the initial state `x0` (in [`SqpMode::RealTimeIteration`]: one
@@ -905,24 +916,51 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
 }
 
 /// Convexifies every Hessian block of `lin` in place.
+///
+/// A variable fixed by equal bounds (`lower = upper`) has its QP step `Δw_i = lower − w_i`
+/// fixed, so its row and column of the block never shape the other variables' steps; they
+/// only set its own bound multiplier. Its couplings are therefore dropped (off-diagonal
+/// entries zeroed, diagonal `|H_ii|`) before the block is convexified: otherwise negative
+/// curvature between a fixed and a free variable (e.g. a fixed orientation θ against the
+/// velocities in `cos θ v₁ − sin θ v₂`, weighted by its dynamics multiplier) would be
+/// mirrored into the free variables' block, making the steps inexact where the problem
+/// restricted to the free variables is convex, and the SQP only linearly convergent.
+/// Dropping the couplings makes the multiplier of the fixed variable lag the free steps
+/// by one iteration, which vanishes with them.
 fn convexify(
     d: &OcpDims,
     lin: &mut Linearization,
+    bounds: &Bounds,
     stage: &mut BlockConvexifier,
     terminal: &mut BlockConvexifier,
     s: &SqpSettings,
 ) {
-    let nz2 = d.nz() * d.nz();
+    let nz = d.nz();
+    let nz2 = nz * nz;
     for k in 0..d.horizon {
-        stage.apply(
-            &mut lin.hessian[OcpDims::block(k, nz2)],
-            s.regularization,
-            s.min_eigenvalue,
-        );
+        let block = &mut lin.hessian[OcpDims::block(k, nz2)];
+        decouple_fixed(block, nz, bounds, k * nz);
+        stage.apply(block, s.regularization, s.min_eigenvalue);
     }
-    terminal.apply(
-        &mut lin.hessian[d.horizon * nz2..],
-        s.regularization,
-        s.min_eigenvalue,
-    );
+    let block = &mut lin.hessian[d.horizon * nz2..];
+    decouple_fixed(block, d.nx, bounds, d.horizon * nz);
+    terminal.apply(block, s.regularization, s.min_eigenvalue);
+}
+
+/// Zeroes the off-diagonal entries of the rows and columns of the `n × n` column-major
+/// `block` whose variables `w[offset + i]` are fixed by `lower = upper`, and replaces their
+/// diagonal by its absolute value (see [`convexify`]).
+fn decouple_fixed(block: &mut [f64], n: usize, bounds: &Bounds, offset: usize) {
+    for i in 0..n {
+        if bounds.lower[offset + i] != bounds.upper[offset + i] {
+            continue;
+        }
+        for j in 0..n {
+            if j != i {
+                block[i + j * n] = 0.0;
+                block[j + i * n] = 0.0;
+            }
+        }
+        block[i + i * n] = block[i + i * n].abs();
+    }
 }

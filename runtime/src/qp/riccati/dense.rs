@@ -1,0 +1,226 @@
+//! Small dense kernels of the Riccati recursion, on column-major slices.
+//!
+//! The stage blocks are a handful of rows wide (`NX + NU` is 4 to 12 in the thesis'
+//! models), so these are plain loops over exact-length slices, written so that the
+//! compiler can drop the bounds checks; a BLAS would spend more on its call overhead than
+//! on the arithmetic.
+
+/// `Σ a_i b_i` over the length of `a` (`b` may be longer).
+#[inline(always)]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len();
+    let b = &b[..n];
+    let mut s = 0.0;
+    for i in 0..n {
+        s += a[i] * b[i];
+    }
+    s
+}
+
+/// `y += α x` over the length of `x` (`y` may be longer).
+#[inline(always)]
+pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    let n = x.len();
+    let y = &mut y[..n];
+    for i in 0..n {
+        y[i] += alpha * x[i];
+    }
+}
+
+/// `out = a b` for column-major `a` (`m × k`) and `b` (`k × n`), `out` `m × n`; zero
+/// entries of `b` (structural zeros of a dynamics Jacobian) are skipped.
+#[inline(always)]
+pub fn mul(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize) {
+    let a = &a[..m * k];
+    for (bj, oj) in b.chunks_exact(k).zip(out.chunks_exact_mut(m)) {
+        oj.fill(0.0);
+        for (r, &brj) in bj.iter().enumerate() {
+            if brj != 0.0 {
+                axpy(brj, &a[r * m..(r + 1) * m], oj);
+            }
+        }
+    }
+}
+
+/// `out[i] += Σ_r a[r, i] v[r]` (`out += aᵀ v`) for column-major `a` with `m` rows.
+#[inline(always)]
+pub fn add_transpose_times(a: &[f64], v: &[f64], out: &mut [f64], m: usize) {
+    for (ai, o) in a.chunks_exact(m).zip(out.iter_mut()) {
+        *o += dot(ai, v);
+    }
+}
+
+/// `out += a v` for column-major `a` with `m` rows (`out` has `m` entries); zero entries
+/// of `v` are skipped.
+#[inline(always)]
+pub fn add_times(a: &[f64], v: &[f64], out: &mut [f64], m: usize) {
+    for (aj, &vj) in a.chunks_exact(m).zip(v) {
+        if vj != 0.0 {
+            axpy(vj, aj, out);
+        }
+    }
+}
+
+/// Copies the strictly lower triangle of the column-major `n × n` matrix `a` into its
+/// upper triangle.
+#[inline(always)]
+pub fn mirror_lower(a: &mut [f64], n: usize) {
+    for j in 0..n {
+        for i in j + 1..n {
+            a[j + i * n] = a[i + j * n];
+        }
+    }
+}
+
+/// A lower-triangular `n × n` matrix `L` stored inside a larger column-major matrix with
+/// leading dimension `ld`: `L[i, j] = a[start + i + j·ld]` for `i ≥ j`.
+#[derive(Clone, Copy)]
+pub struct Lower<'a> {
+    /// The storage of the enclosing matrix.
+    pub a: &'a [f64],
+    /// Leading dimension of the enclosing matrix.
+    pub ld: usize,
+    /// Index of `L[0, 0]` in `a`.
+    pub start: usize,
+    /// Order of `L`.
+    pub n: usize,
+}
+
+impl Lower<'_> {
+    /// Column `j` of `L` from the diagonal down (`n − j` entries).
+    #[inline(always)]
+    fn column(&self, j: usize) -> &[f64] {
+        let start = self.start + j + j * self.ld;
+        &self.a[start..start + self.n - j]
+    }
+
+    /// Solves `L x = b` in place.
+    #[inline(always)]
+    pub fn solve(&self, x: &mut [f64]) {
+        let x = &mut x[..self.n];
+        for j in 0..self.n {
+            let col = self.column(j);
+            let xj = x[j] / col[0];
+            x[j] = xj;
+            axpy(-xj, &col[1..], &mut x[j + 1..]);
+        }
+    }
+
+    /// Solves `Lᵀ x = b` in place.
+    #[inline(always)]
+    pub fn solve_transpose(&self, x: &mut [f64]) {
+        let x = &mut x[..self.n];
+        for j in (0..self.n).rev() {
+            let col = self.column(j);
+            let s = x[j] - dot(&col[1..], &x[j + 1..]);
+            x[j] = s / col[0];
+        }
+    }
+}
+
+/// How negative, relative to its diagonal entry, a pivot may come out and still count as
+/// rounding (the cancellation error of a Schur complement is about `n·ε` of the diagonal;
+/// a block that is indefinite by more than this fraction is rejected).
+const NEGATIVE_PIVOT: f64 = 1e-8;
+
+/// In-place Cholesky factorisation `A = L Lᵀ` of the `n × n` block at (`offset`,
+/// `offset`) of a column-major matrix with leading dimension `ld`, reading and writing
+/// the lower triangle only.
+///
+/// A pivot that comes out below `floor · (1 + A_jj)` (rounding in the Schur complements
+/// of a block with very large entries, as the interior-point weights produce near a
+/// solution) is raised to that floor: the factor is then that of a slightly perturbed
+/// matrix, which is harmless because the interior-point method evaluates its residuals
+/// exactly. Returns `false`, leaving the factor unusable, for a pivot that is not finite,
+/// for a non-positive diagonal entry (an unpenalised and unconstrained control) and for a
+/// pivot more negative than rounding explains (an indefinite block).
+#[inline(always)]
+pub fn cholesky(a: &mut [f64], ld: usize, offset: usize, n: usize, floor: f64) -> bool {
+    for j in 0..n {
+        let cj = offset + j + (offset + j) * ld;
+        let diagonal = a[cj];
+        let mut d = diagonal;
+        for k in 0..j {
+            let ljk = a[offset + j + (offset + k) * ld];
+            d -= ljk * ljk;
+        }
+        if !d.is_finite() {
+            return false;
+        }
+        let minimum = floor * (1.0 + diagonal.abs());
+        if d < minimum {
+            if diagonal.is_nan() || diagonal <= 0.0 || d < -NEGATIVE_PIVOT * diagonal {
+                return false;
+            }
+            d = minimum;
+        }
+        let d = d.sqrt();
+        a[cj] = d;
+        for i in j + 1..n {
+            let mut s = a[offset + i + (offset + j) * ld];
+            for k in 0..j {
+                s -= a[offset + i + (offset + k) * ld] * a[offset + j + (offset + k) * ld];
+            }
+            a[offset + i + (offset + j) * ld] = s / d;
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_of_an_embedded_block_solves_both_triangles() {
+        // A 2 × 2 block at offset 1 of a 3 × 3 matrix: [[4, 2], [2, 5]] = L Lᵀ with
+        // L = [[2, 0], [1, 2]].
+        let mut a = [9.0, 9.0, 9.0, 9.0, 4.0, 2.0, 9.0, 2.0, 5.0];
+        assert!(cholesky(&mut a, 3, 1, 2, 1e-14));
+        assert_eq!((a[4], a[5], a[8]), (2.0, 1.0, 2.0));
+        let l = Lower {
+            a: &a,
+            ld: 3,
+            start: 4,
+            n: 2,
+        };
+        // L x = (2, 5) → x = (1, 2); Lᵀ x = (4, 4) → x = (1, 2).
+        let mut x = [2.0, 5.0];
+        l.solve(&mut x);
+        assert_eq!(x, [1.0, 2.0]);
+        let mut x = [4.0, 4.0];
+        l.solve_transpose(&mut x);
+        assert_eq!(x, [1.0, 2.0]);
+    }
+
+    #[test]
+    fn cholesky_rejects_singular_blocks_and_floors_rounding() {
+        // [[1, 1], [1, 1]]: the second pivot is 0 but the diagonal is positive, so it is
+        // raised to the floor; [[0]] is singular outright.
+        let mut a = [1.0, 1.0, 1.0, 1.0];
+        assert!(cholesky(&mut a, 2, 0, 2, 1e-10));
+        assert!((a[3] - (2e-10f64).sqrt()).abs() < 1e-15);
+        let mut z = [0.0];
+        assert!(!cholesky(&mut z, 1, 0, 1, 1e-10));
+        let mut indefinite = [1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky(&mut indefinite, 2, 0, 2, 1e-10));
+        let mut nan = [f64::NAN];
+        assert!(!cholesky(&mut nan, 1, 0, 1, 1e-10));
+    }
+
+    #[test]
+    fn products_match_the_definitions() {
+        // a = [[1, 3], [2, 4]] (column-major [1, 2, 3, 4]), b = [[0, 1], [1, 2]].
+        let a = [1.0, 2.0, 3.0, 4.0];
+        let b = [0.0, 1.0, 1.0, 2.0];
+        let mut out = [0.0; 4];
+        mul(&a, &b, &mut out, 2, 2);
+        assert_eq!(out, [3.0, 4.0, 7.0, 10.0]);
+        let mut t = [1.0, 1.0];
+        add_transpose_times(&a, &[1.0, 1.0], &mut t, 2);
+        assert_eq!(t, [4.0, 8.0]);
+        let mut s = [0.0, 0.0];
+        add_times(&a, &[1.0, 1.0], &mut s, 2);
+        assert_eq!(s, [4.0, 6.0]);
+    }
+}

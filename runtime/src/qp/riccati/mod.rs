@@ -1,0 +1,526 @@
+//! A structure-exploiting backend: a primal-dual interior-point method whose Newton systems
+//! are solved by a Riccati recursion over the stages (the approach of HPIPM).
+//!
+//! # Method
+//! The inequalities and equalities beyond the dynamics are *rows* `lo ≤ aᵀy_k ≤ hi` of one
+//! stage each ([`rows`]): a row with `lo = hi` is an equality `aᵀy_k = e` with multiplier
+//! `η`, every other row has one side `σaᵀy_k + s = b` per finite bound, with slack `s ≥ 0`
+//! and multiplier `λ ≥ 0`. The equalities `E y = r` (initial condition and dynamics) have
+//! multipliers `π`. Mehrotra's predictor-corrector method drives the residuals
+//!
+//! ```text
+//! r_d = H y + g + Eᵀπ + Σ_rows a (Σ σλ + η),   r_e = E y − r,
+//! r_i = σ aᵀy + s − b,   r_q = aᵀy − e,   r_c = s ∘ λ − σμ
+//! ```
+//!
+//! to zero. Eliminating the rows' directions ([`rows`]) leaves the KKT system of an
+//! equality-constrained OCP with stage Hessians `H̃_k = H_k + Σ w a aᵀ` and gradients
+//! `q̃ = r_d + Σ γ a` (block diagonal, because every row involves one stage), which the
+//! Riccati recursion ([`recursion`]) solves in `O(N (NX+NU)³)`. It is factorised once per
+//! iteration and reused for the corrector, whose right-hand side only needs the vector
+//! sweeps. Every residual is evaluated from the iterate (not updated from the steps), so
+//! the regularisations of the recursion ([`dense::cholesky`]'s pivot floor, the equality
+//! rows' `δ`) only perturb the Newton directions, never the solution.
+//!
+//! # Limits
+//! The QP must have a positive definite `M_uu = R̄` at every stage (true when each control
+//! is penalised or bounded); otherwise the solve reports [`QpStatus::Failed`].
+//! Infeasibility is detected from diverging multipliers that approach a Farkas certificate
+//! (`Eᵀπ + Σ a (Σσλ + η) ≈ 0`, `rᵀπ + bᵀλ + eᵀη < 0`), a heuristic rather than clarabel's
+//! homogeneous embedding. Bounds count as equal only when they are equal as numbers.
+
+mod dense;
+mod recursion;
+mod rows;
+mod shape;
+
+use std::time::Instant;
+
+use self::recursion::Recursion;
+use self::rows::{norm_inf, Rows};
+use self::shape::{Dynamic, Fixed, Shape};
+use super::{QpData, QpError, QpGuess, QpSolution, QpSolver, QpStatus, QpStructure};
+use crate::layout::OcpDims;
+use crate::model::Model;
+
+/// Settings of the Riccati interior-point backend.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RiccatiSettings {
+    /// Maximum interior-point iterations per QP.
+    pub max_iter: u32,
+    /// Tolerance on the complementarity `μ = sᵀλ/m`.
+    pub tol_gap: f64,
+    /// Tolerance on the residuals `r_d`, `r_e`, `r_i`, `r_q`, relative to `1 +` the data's
+    /// norm.
+    pub tol_feas: f64,
+    /// Fraction of the distance to the boundary of the positive orthant a step may go.
+    pub step_fraction: f64,
+    /// Dual regularisation `δ` of the equality rows (bounds or constraints with
+    /// `lower = upper`), relative to `1 +` the largest diagonal entry of the Hessian: the
+    /// rows weigh `1/δ` in the Newton system. Smaller is closer to an exact Newton step
+    /// (fewer iterations for the equalities to settle), larger keeps the recursion better
+    /// conditioned.
+    pub equality_regularization: f64,
+    /// Start from the multipliers offered by [`QpSolver::warm_start`] (the SQP's current
+    /// ones) instead of the cold least-squares start, when they are not all zero.
+    pub warm_start: bool,
+    /// Smallest slack and multiplier of a warm start.
+    pub warm_start_floor: f64,
+}
+
+impl Default for RiccatiSettings {
+    fn default() -> Self {
+        Self {
+            max_iter: 100,
+            tol_gap: 1e-10,
+            tol_feas: 1e-10,
+            step_fraction: 0.995,
+            equality_regularization: 1e-9,
+            warm_start: true,
+            warm_start_floor: 1e-2,
+        }
+    }
+}
+
+/// The Riccati interior-point backend; see the [module documentation](self).
+#[derive(Clone, Debug)]
+pub struct RiccatiQp {
+    d: OcpDims,
+    settings: RiccatiSettings,
+    rows: Rows,
+    recursion: Recursion,
+    // Problem data (copied from `QpData` on update).
+    hessian: Vec<f64>,
+    gradient: Vec<f64>,
+    jacobian: Vec<f64>,
+    residual: Vec<f64>,
+    // Iterate, residuals and Newton directions of the stage variables and dynamics.
+    y: Vec<f64>,
+    pi: Vec<f64>,
+    r_d: Vec<f64>,
+    r_e: Vec<f64>,
+    dy: Vec<f64>,
+    dpi: Vec<f64>,
+    q_tilde: Vec<f64>,
+    scale_gradient: f64,
+    scale_residual: f64,
+    scale_rhs: f64,
+    /// Whether `warm_start` left a usable guess for the next solve.
+    warm: bool,
+    /// [`dynamics_residuals`] for the backend's shape.
+    dynamics_residuals: fn(&mut RiccatiQp),
+}
+
+/// The residual norms of the current iterate.
+#[derive(Clone, Copy, Debug)]
+struct Residuals {
+    dual: f64,
+    dynamics: f64,
+    rows: f64,
+    mu: f64,
+}
+
+impl Residuals {
+    fn finite(&self) -> bool {
+        self.dual.is_finite()
+            && self.dynamics.is_finite()
+            && self.rows.is_finite()
+            && self.mu.is_finite()
+    }
+}
+
+fn hessian_block(d: &OcpDims, k: usize) -> std::ops::Range<usize> {
+    let nz2 = d.nz() * d.nz();
+    if k < d.horizon {
+        OcpDims::block(k, nz2)
+    } else {
+        d.horizon * nz2..d.horizon * nz2 + d.nx * d.nx
+    }
+}
+
+impl RiccatiQp {
+    /// `r_d = H y + g + Eᵀπ + (rows)`, `r_e = E y − r`, and the rows' residuals.
+    fn residuals(&mut self) -> Residuals {
+        let dynamics = self.dynamics_residuals;
+        dynamics(self);
+        let (ri, rq) = self.rows.residuals(&self.y, &mut self.r_d);
+        Residuals {
+            dual: norm_inf(&self.r_d),
+            dynamics: norm_inf(&self.r_e),
+            rows: if ri.is_nan() || rq.is_nan() {
+                f64::NAN
+            } else {
+                ri.max(rq)
+            },
+            mu: self.rows.mu(),
+        }
+    }
+
+    /// Builds the Newton system for the current `r_c` (factorising it if `factorize`) and
+    /// solves it into `dy, dpi` and the rows' directions. Returns `false` if a control
+    /// block is not positive definite.
+    fn newton(&mut self, factorize: bool) -> bool {
+        let d = self.d;
+        self.q_tilde.copy_from_slice(&self.r_d);
+        self.rows.eliminate(factorize, &mut self.q_tilde);
+        if factorize {
+            for k in 0..=d.horizon {
+                let ld = if k < d.horizon { d.nz() } else { d.nx };
+                let block = self.recursion.block_mut(k);
+                block.copy_from_slice(&self.hessian[hessian_block(&d, k)]);
+                self.rows.add_weights(k, block, ld);
+            }
+            if !self.recursion.factor(&self.jacobian) {
+                return false;
+            }
+        }
+        self.recursion.solve(
+            &self.jacobian,
+            &self.q_tilde,
+            &self.r_e,
+            &mut self.dy,
+            &mut self.dpi,
+        );
+        self.rows.recover(&self.dy);
+        true
+    }
+
+    /// `y, π += α (Δy, Δπ)` and the rows' step.
+    fn take_step(&mut self, alpha: f64) {
+        dense::axpy(alpha, &self.dy, &mut self.y);
+        dense::axpy(alpha, &self.dpi, &mut self.pi);
+        self.rows.take_step(alpha);
+    }
+
+    fn converged(&self, r: &Residuals) -> bool {
+        let tol = self.settings.tol_feas;
+        r.dual <= tol * self.scale_gradient
+            && r.dynamics <= tol * self.scale_residual
+            && r.rows <= tol * self.scale_rhs
+            && r.mu <= self.settings.tol_gap
+    }
+
+    fn interior_point(&mut self, deadline: Option<Instant>, iterations: &mut u32) -> QpStatus {
+        let m = self.rows.sides();
+        if self.warm {
+            // `π`, `λ`, `η` and `s` were set by `warm_start`.
+            self.y.fill(0.0);
+        } else if m > 0 && !self.initial_point() {
+            return QpStatus::Failed;
+        }
+        if m == 0 && !self.warm {
+            // Without inequalities the QP is a linear system: Newton steps from zero (one
+            // if there are no equality rows, a few to settle their regularisation).
+            self.y.fill(0.0);
+            self.pi.fill(0.0);
+            self.rows.unit_start();
+        }
+        let fraction = self.settings.step_fraction;
+        for it in 0..self.settings.max_iter {
+            let r = self.residuals();
+            if !r.finite() {
+                return QpStatus::Failed;
+            }
+            if self.converged(&r) {
+                return QpStatus::Solved;
+            }
+            if self.looks_infeasible() {
+                return QpStatus::Infeasible;
+            }
+            if deadline.is_some_and(|t| Instant::now() >= t) {
+                return QpStatus::MaxTime;
+            }
+            *iterations = it + 1;
+            if m == 0 {
+                if !self.newton(true) {
+                    return QpStatus::Failed;
+                }
+                self.take_step(1.0);
+                continue;
+            }
+
+            // Predictor (affine scaling): r_c = s∘λ.
+            self.rows.predictor();
+            if !self.newton(true) {
+                return QpStatus::Failed;
+            }
+            let alpha = self.rows.max_step();
+            let sigma = (self.rows.mu_after(alpha) / r.mu).powi(3).clamp(0.0, 1.0);
+
+            // Corrector: r_c = s∘λ + Δs_aff∘Δλ_aff − σμ, with the same factorisation.
+            self.rows.corrector(sigma * r.mu);
+            if !self.newton(false) {
+                return QpStatus::Failed;
+            }
+            let alpha = (fraction * self.rows.max_step()).min(1.0);
+            self.take_step(alpha);
+        }
+        QpStatus::Failed
+    }
+
+    /// The starting point of CVXOPT's `coneqp`: `y` minimises `½yᵀHy + gᵀy + ½‖Cy − b‖²`
+    /// subject to `E y = r` and the equality rows (one Newton solve with unit weights), the
+    /// slacks and multipliers are `s = b − Cy` and `λ = Cy − b`, each shifted into the
+    /// positive orthant (by `1 − min` when its minimum is not positive). Compared with the
+    /// trivial start `y = 0, λ = 1, s = max(b, 1)` this saves about a fifth of the
+    /// iterations on the path-following benchmark and costs a tenth on the holonomic one
+    /// (measured by iteration counts along the benchmark closed loops). Returns `false` if
+    /// the solve fails.
+    fn initial_point(&mut self) -> bool {
+        self.y.fill(0.0);
+        self.pi.fill(0.0);
+        self.rows.unit_start();
+        // With y = 0, λ = s = 1 and r_c = 2 the Newton system's gradient is g − Cᵀb.
+        self.residuals();
+        if !self.newton(true) {
+            return false;
+        }
+        self.y.copy_from_slice(&self.dy);
+        self.pi.copy_from_slice(&self.dpi);
+        self.rows.finish_start(&self.y);
+        true
+    }
+
+    /// Farkas test on the current (diverging) multipliers: `(π, λ, η)/scale` nearly
+    /// satisfies `Eᵀπ + Σ a (Σσλ + η) = 0` with `rᵀπ + bᵀλ + eᵀη < 0`, which proves the
+    /// constraints inconsistent.
+    fn looks_infeasible(&self) -> bool {
+        let scale = self.rows.multiplier_scale().max(norm_inf(&self.pi));
+        if scale < 1e6 {
+            return false;
+        }
+        // Eᵀπ + (rows) = r_d − H y − g; its size relative to the multipliers.
+        let d = self.d;
+        let mut worst = 0.0f64;
+        for k in 0..=d.horizon {
+            let y = if k < d.horizon { d.z(k) } else { d.x(k) };
+            let n = y.len();
+            let h = &self.hessian[hessian_block(&d, k)];
+            for i in 0..n {
+                let hy = self.gradient[y.start + i]
+                    + (0..n)
+                        .map(|j| h[i + j * n] * self.y[y.start + j])
+                        .sum::<f64>();
+                worst = worst.max((self.r_d[y.start + i] - hy).abs());
+            }
+        }
+        let farkas = dense::dot(&self.residual, &self.pi) + self.rows.farkas_value();
+        worst <= 1e-6 * scale && farkas < -1e-6 * scale
+    }
+
+    fn fill(&mut self, data: &QpData<'_>) {
+        self.hessian.copy_from_slice(data.hessian);
+        self.gradient.copy_from_slice(data.gradient);
+        self.jacobian.copy_from_slice(data.dynamics_jacobian);
+        self.residual.copy_from_slice(data.residual);
+        self.rows.fill(&self.d, data);
+        let d = self.d;
+        let mut diagonal = 0.0f64;
+        for k in 0..=d.horizon {
+            let n = if k < d.horizon { d.nz() } else { d.nx };
+            let h = &self.hessian[hessian_block(&d, k)];
+            for i in 0..n {
+                diagonal = diagonal.max(h[i + i * n].abs());
+            }
+        }
+        let delta = self.settings.equality_regularization / (1.0 + diagonal);
+        self.rows.set_equality_regularization(delta);
+        self.scale_gradient = 1.0 + norm_inf(&self.gradient);
+        self.scale_residual = 1.0 + norm_inf(&self.residual);
+        self.scale_rhs = self.rows.rhs_scale();
+    }
+}
+
+impl RiccatiQp {
+    /// The backend with kernels for shape `S` (see [`shape`]).
+    fn build<S: Shape>(
+        s: &QpStructure,
+        initial: &QpData<'_>,
+        settings: &RiccatiSettings,
+    ) -> Result<Self, QpError> {
+        for (name, v) in [
+            ("tol_gap", settings.tol_gap),
+            ("tol_feas", settings.tol_feas),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(QpError(format!("{name} = {v} must be finite and positive")));
+            }
+        }
+        let reg = settings.equality_regularization;
+        if !(reg.is_finite() && reg > 0.0 && reg < 1.0) {
+            return Err(QpError(format!(
+                "equality_regularization = {reg} must lie in (0, 1)"
+            )));
+        }
+        let floor = settings.warm_start_floor;
+        if !(floor.is_finite() && floor > 0.0) {
+            return Err(QpError(format!(
+                "warm_start_floor = {floor} must be finite and positive"
+            )));
+        }
+        if !(settings.step_fraction > 0.0 && settings.step_fraction < 1.0) {
+            return Err(QpError("step_fraction must lie in (0, 1)".into()));
+        }
+        if settings.max_iter == 0 {
+            return Err(QpError("max_iter must be at least 1".into()));
+        }
+        let d = s.dims;
+        let n = d.n_variables();
+        let ne = d.n_equalities();
+        let mut qp = Self {
+            d,
+            settings: settings.clone(),
+            rows: Rows::new(s),
+            recursion: Recursion::new::<S>(&d),
+            hessian: vec![0.0; d.hessian_len()],
+            gradient: vec![0.0; n],
+            jacobian: vec![0.0; d.horizon * d.nx * d.nz()],
+            residual: vec![0.0; ne],
+            y: vec![0.0; n],
+            pi: vec![0.0; ne],
+            r_d: vec![0.0; n],
+            r_e: vec![0.0; ne],
+            dy: vec![0.0; n],
+            dpi: vec![0.0; ne],
+            q_tilde: vec![0.0; n],
+            scale_gradient: 1.0,
+            scale_residual: 1.0,
+            scale_rhs: 1.0,
+            warm: false,
+            dynamics_residuals: dynamics_residuals::<S>,
+        };
+        qp.fill(initial);
+        Ok(qp)
+    }
+}
+
+/// The stage part of [`RiccatiQp::residuals`] for shape `S`: `r_d = H y + g + Eᵀπ` and
+/// `r_e = E y − r`.
+fn dynamics_residuals<S: Shape>(qp: &mut RiccatiQp) {
+    let d = qp.d;
+    let shape = S::of(&d);
+    let (n, nx, nz) = (d.horizon, shape.nx(), shape.nz());
+    for k in 0..=n {
+        let len = if k < n { nz } else { nx };
+        let start = k * nz;
+        let h = &qp.hessian[k * nz * nz..k * nz * nz + len * len];
+        let y = &qp.y[start..start + len];
+        let r = &mut qp.r_d[start..start + len];
+        r.copy_from_slice(&qp.gradient[start..start + len]);
+        for j in 0..len {
+            dense::axpy(y[j], &h[j * len..(j + 1) * len], r);
+        }
+    }
+    for i in 0..nx {
+        qp.r_d[i] += qp.pi[i];
+        qp.r_e[i] = qp.y[i] - qp.residual[i];
+    }
+    for k in 0..n {
+        let jac = &qp.jacobian[OcpDims::block(k, nx * nz)];
+        let next = &qp.pi[OcpDims::block(k + 1, nx)];
+        let start = k * nz;
+        let rz = &mut qp.r_d[start..start + nz + nx];
+        for c in 0..nz {
+            rz[c] -= dense::dot(&jac[c * nx..(c + 1) * nx], next);
+        }
+        for c in 0..nx {
+            rz[nz + c] += next[c];
+        }
+        let re = &mut qp.r_e[OcpDims::block(k + 1, nx)];
+        let y = &qp.y[start..start + nz + nx];
+        let r = &qp.residual[OcpDims::block(k + 1, nx)];
+        for c in 0..nx {
+            re[c] = y[nz + c] - r[c];
+        }
+        for c in 0..nz {
+            dense::axpy(-y[c], &jac[c * nx..(c + 1) * nx], re);
+        }
+    }
+}
+
+impl QpSolver for RiccatiQp {
+    type Settings = RiccatiSettings;
+
+    fn new(
+        s: &QpStructure,
+        initial: &QpData<'_>,
+        settings: &RiccatiSettings,
+    ) -> Result<Self, QpError> {
+        Self::build::<Dynamic>(s, initial, settings)
+    }
+
+    fn for_model<M: Model>(
+        s: &QpStructure,
+        initial: &QpData<'_>,
+        settings: &RiccatiSettings,
+    ) -> Result<Self, QpError> {
+        if (s.dims.nx, s.dims.nu) != (M::NX, M::NU) {
+            return Err(QpError(format!(
+                "the QP has NX = {}, NU = {} but model {} has NX = {}, NU = {}",
+                s.dims.nx,
+                s.dims.nu,
+                M::NAME,
+                M::NX,
+                M::NU
+            )));
+        }
+        Self::build::<Fixed<M>>(s, initial, settings)
+    }
+
+    fn update(&mut self, data: &QpData<'_>) -> Result<(), QpError> {
+        self.fill(data);
+        self.warm = false;
+        Ok(())
+    }
+
+    fn warm_start(&mut self, guess: &QpGuess<'_>) {
+        if !self.settings.warm_start {
+            return;
+        }
+        let informative = self.rows.warm_start(
+            guess.bounds,
+            guess.path,
+            guess.terminal,
+            self.settings.warm_start_floor,
+        );
+        self.warm = informative && guess.equality.iter().all(|v| v.is_finite());
+        if self.warm {
+            self.pi.copy_from_slice(guess.equality);
+        }
+    }
+
+    fn update_initial_residual(&mut self, r0: &[f64]) -> Result<(), QpError> {
+        self.residual[..self.d.nx].copy_from_slice(r0);
+        self.scale_residual = 1.0 + norm_inf(&self.residual);
+        Ok(())
+    }
+
+    fn solve(&mut self, deadline: Option<Instant>, out: &mut QpSolution) -> QpStatus {
+        out.iterations = 0;
+        out.gap = 0.0;
+        let mut status = self.interior_point(deadline, &mut out.iterations);
+        if self.warm && status == QpStatus::Failed {
+            // A guess far from the solution can stall the method (its slacks and
+            // multipliers are badly centred); the cold start is the robust fallback.
+            self.warm = false;
+            let mut more = 0;
+            status = self.interior_point(deadline, &mut more);
+            out.iterations += more;
+        }
+        if status != QpStatus::Solved {
+            return status;
+        }
+        if !(self.y.iter().chain(&self.pi).all(|v| v.is_finite()) && self.rows.finite()) {
+            return QpStatus::Failed;
+        }
+        out.gap = self.rows.mu() * self.rows.sides() as f64;
+        out.step.copy_from_slice(&self.y);
+        out.equality.copy_from_slice(&self.pi);
+        out.bounds.fill(0.0);
+        out.path.fill(0.0);
+        out.terminal.fill(0.0);
+        self.rows
+            .output(&mut out.bounds, &mut out.path, &mut out.terminal);
+        status
+    }
+}

@@ -1,0 +1,695 @@
+//! The inequality and equality rows of the QP and their part of the interior-point
+//! iteration.
+//!
+//! # Rows
+//! Every bound of a variable and every path or terminal constraint is one *row*
+//! `lo ≤ aᵀ y_k ≤ hi` on the variables `y_k` of one stage, with `a = e_j` for a bound
+//! (a *box* row) or a row of `G_k` / `G_T` (a *general* row). A row with `lo = hi` is an
+//! **equality** `aᵀ y_k = e`; every other row contributes one *side* per finite bound,
+//! `σ aᵀ y_k + s = b` with `σ = +1, b = hi` or `σ = −1, b = −lo`, a slack `s ≥ 0` and a
+//! multiplier `λ ≥ 0`.
+//!
+//! Why equalities are not two opposite sides: `aᵀy ≤ e` and `−aᵀy ≤ −e` leave no interior,
+//! `s₊ + s₋ = 0` at every feasible point, so an interior-point method can only approach
+//! them through infeasible iterates, with slacks, multipliers and the primal error all tied
+//! to `μ`. The QP then comes out accurate to a few `μ` only, which was too coarse for the
+//! SQP on the chapter-4 robot with its orientation fixed (x₃ = x₆ = 0): its line search
+//! rejected the QP steps and the SQP stalled at a stationarity of 0.04.
+//!
+//! # Elimination
+//! With the residuals `r_i = σ aᵀy + s − b` and `r_c = s λ − σμ` (per side) the Newton
+//! equations of a side give `Δs = −r_i − σ aᵀΔy` and `Δλ = (−r_c − λ Δs)/s`, and its
+//! stationarity term `σ a Δλ` becomes `a (w aᵀΔy + γ)` with the weight `w = λ/s` and
+//! `γ = σ (λ r_i − r_c)/s`; the sides of one row add up. An equality row carries a free
+//! multiplier `η` and is solved with a dual regularisation `δ` (the Newton row
+//! `aᵀΔy − δΔη = −r_q`, `r_q = aᵀy − e`): `Δη = (aᵀΔy + r_q)/δ`, i.e. `w = 1/δ`,
+//! `γ = r_q/δ`. Since the residuals are always evaluated exactly, `δ` only perturbs the
+//! Newton direction, not the solution: the iteration converges to the exact KKT point
+//! (`r_q` shrinks by a factor of about `δ·aᵀH̃⁻¹a` per step; redundant equalities, such as a
+//! fixed state whose dynamics are fixed too, stay solvable). Either way every row adds
+//! `w a aᵀ` to its stage's Hessian block and `γ a` to its gradient: the Newton system keeps
+//! the stage structure that the Riccati recursion needs.
+//!
+//! # Storage
+//! Box rows need no coefficients: their sides and equalities address the variable in the
+//! stacked vector directly, and their weights collect in one diagonal per variable. Only
+//! general rows keep per-row values `aᵀy`. Sides are listed box sides first; the lists are
+//! rebuilt (without allocating) whenever the values change which rows are equalities.
+
+use std::ops::Range;
+
+use super::dense::{axpy, dot};
+use crate::layout::OcpDims;
+use crate::qp::{QpData, QpStructure};
+
+/// Which multiplier of the QP solution a general row's multiplier belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Target {
+    /// Path constraint `i` (stage-major).
+    Path(usize),
+    /// Terminal constraint `i`.
+    Terminal(usize),
+}
+
+/// The general rows of one stage.
+#[derive(Clone, Debug)]
+struct StageRows {
+    /// Offset of `y_k` in the stacked variable.
+    offset: usize,
+    /// Length of `y_k`.
+    n: usize,
+    /// General rows (indices); row `g` has its `n` coefficients at
+    /// `coefficients[coefficient_start + (g − rows.start)·n ..]`.
+    rows: Range<usize>,
+    coefficient_start: usize,
+}
+
+/// What a side or an equality constrains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Subject {
+    /// The variable with this index in the stacked vector.
+    Variable(usize),
+    /// The general row with this index.
+    Row(usize),
+}
+
+/// A row that may carry a bound pair: a variable or a general row, with the structural
+/// finiteness of its sides.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    subject: Subject,
+    lower_finite: bool,
+    upper_finite: bool,
+}
+
+/// The rows of the QP with their slacks, multipliers, residuals and Newton directions.
+#[derive(Clone, Debug)]
+pub struct Rows {
+    stages: Vec<StageRows>,
+    /// Every row with a finite side: box rows first, then general rows.
+    candidates: Vec<Candidate>,
+    general_target: Vec<Target>,
+    coefficients: Vec<f64>,
+    /// `1/δ` of the equality rows.
+    equality_weight: f64,
+    // Sides: subject, sign and bound; box sides first (`box_sides` of them).
+    sides: usize,
+    box_sides: usize,
+    side_subject: Vec<usize>,
+    side_sign: Vec<f64>,
+    side_bound: Vec<f64>,
+    // Equalities: subject and value `e`, box equalities first.
+    equalities: usize,
+    box_equalities: usize,
+    equality_subject: Vec<usize>,
+    equality_value: Vec<f64>,
+    // Per variable of the stacked vector: the box rows' weight.
+    box_weight: Vec<f64>,
+    // Per general row.
+    value: Vec<f64>,
+    step_value: Vec<f64>,
+    weight: Vec<f64>,
+    gradient: Vec<f64>,
+    multiplier: Vec<f64>,
+    // Per equality.
+    eta: Vec<f64>,
+    deta: Vec<f64>,
+    r_q: Vec<f64>,
+    // Per side.
+    s: Vec<f64>,
+    lambda: Vec<f64>,
+    r_i: Vec<f64>,
+    r_c: Vec<f64>,
+    ds: Vec<f64>,
+    dlambda: Vec<f64>,
+    ds_aff: Vec<f64>,
+    dlambda_aff: Vec<f64>,
+    inv_s: Vec<f64>,
+}
+
+/// `‖v‖∞` (NaN if an entry is NaN).
+pub fn norm_inf(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| {
+        if x.is_nan() || m.is_nan() {
+            f64::NAN
+        } else {
+            m.max(x.abs())
+        }
+    })
+}
+
+impl Rows {
+    /// The rows of `s`: every variable and every path or terminal constraint with a finite
+    /// side (structurally; which rows are equalities is decided by the values).
+    pub fn new(s: &QpStructure) -> Self {
+        let d = s.dims;
+        let n_variables = d.n_variables();
+        let mut candidates = Vec::new();
+        for var in 0..n_variables {
+            if s.lower_finite[var] || s.upper_finite[var] {
+                candidates.push(Candidate {
+                    subject: Subject::Variable(var),
+                    lower_finite: s.lower_finite[var],
+                    upper_finite: s.upper_finite[var],
+                });
+            }
+        }
+        let mut stages = Vec::with_capacity(d.horizon + 1);
+        let mut general_target = Vec::new();
+        let mut coefficients_len = 0;
+        for k in 0..=d.horizon {
+            let vars = if k < d.horizon { d.z(k) } else { d.x(k) };
+            let n = vars.len();
+            let first = general_target.len();
+            let coefficient_start = coefficients_len;
+            let count = if k < d.horizon { d.ng } else { d.ngt };
+            for j in 0..count {
+                let (lo, hi, t) = if k < d.horizon {
+                    let i = k * d.ng + j;
+                    (
+                        s.path_lower_finite[i],
+                        s.path_upper_finite[i],
+                        Target::Path(i),
+                    )
+                } else {
+                    (
+                        s.terminal_lower_finite[j],
+                        s.terminal_upper_finite[j],
+                        Target::Terminal(j),
+                    )
+                };
+                if lo || hi {
+                    candidates.push(Candidate {
+                        subject: Subject::Row(general_target.len()),
+                        lower_finite: lo,
+                        upper_finite: hi,
+                    });
+                    general_target.push(t);
+                    coefficients_len += n;
+                }
+            }
+            stages.push(StageRows {
+                offset: vars.start,
+                n,
+                rows: first..general_target.len(),
+                coefficient_start,
+            });
+        }
+        let rows = candidates.len();
+        let generals = general_target.len();
+        let sides = candidates
+            .iter()
+            .map(|c| usize::from(c.lower_finite) + usize::from(c.upper_finite))
+            .sum();
+        let per_general = || vec![0.0; generals];
+        let per_side = || vec![0.0; sides];
+        let per_row = || vec![0.0; rows];
+        Self {
+            stages,
+            candidates,
+            general_target,
+            coefficients: vec![0.0; coefficients_len],
+            equality_weight: 1.0,
+            sides: 0,
+            box_sides: 0,
+            side_subject: vec![0; sides],
+            side_sign: per_side(),
+            side_bound: per_side(),
+            equalities: 0,
+            box_equalities: 0,
+            equality_subject: vec![0; rows],
+            equality_value: per_row(),
+            box_weight: vec![0.0; n_variables],
+            value: per_general(),
+            step_value: per_general(),
+            weight: per_general(),
+            gradient: per_general(),
+            multiplier: per_general(),
+            eta: per_row(),
+            deta: per_row(),
+            r_q: per_row(),
+            s: per_side(),
+            lambda: per_side(),
+            r_i: per_side(),
+            r_c: per_side(),
+            ds: per_side(),
+            dlambda: per_side(),
+            ds_aff: per_side(),
+            dlambda_aff: per_side(),
+            inv_s: per_side(),
+        }
+    }
+
+    /// Loads coefficients and bounds, classifies the rows (`lo = hi`: equality) and lists
+    /// the sides and equalities.
+    pub fn fill(&mut self, d: &OcpDims, data: &QpData<'_>) {
+        let (nz, ng, ngt) = (d.nz(), d.ng, d.ngt);
+        for (k, st) in self.stages.iter().enumerate() {
+            for (i, g) in st.rows.clone().enumerate() {
+                let c = &mut self.coefficients
+                    [st.coefficient_start + i * st.n..st.coefficient_start + (i + 1) * st.n];
+                match self.general_target[g] {
+                    Target::Path(idx) => {
+                        let j = idx - k * ng;
+                        for (col, cv) in c.iter_mut().enumerate() {
+                            *cv = data.path_jacobian[k * ng * nz + j + col * ng];
+                        }
+                    }
+                    Target::Terminal(j) => {
+                        for (col, cv) in c.iter_mut().enumerate() {
+                            *cv = data.terminal_jacobian[j + col * ngt];
+                        }
+                    }
+                }
+            }
+        }
+        let (mut sides, mut equalities) = (0, 0);
+        for pass_box in [true, false] {
+            for c in &self.candidates {
+                let (subject, lo, hi) = match c.subject {
+                    Subject::Variable(v) => (v, data.lower[v], data.upper[v]),
+                    Subject::Row(g) => {
+                        let (lo, hi) = match self.general_target[g] {
+                            Target::Path(i) => (data.path_lower[i], data.path_upper[i]),
+                            Target::Terminal(i) => (data.terminal_lower[i], data.terminal_upper[i]),
+                        };
+                        (g, lo, hi)
+                    }
+                };
+                if matches!(c.subject, Subject::Variable(_)) != pass_box {
+                    continue;
+                }
+                if c.lower_finite && c.upper_finite && lo == hi {
+                    self.equality_subject[equalities] = subject;
+                    self.equality_value[equalities] = lo;
+                    equalities += 1;
+                    continue;
+                }
+                for (finite, sign, bound) in
+                    [(c.upper_finite, 1.0, hi), (c.lower_finite, -1.0, -lo)]
+                {
+                    if finite {
+                        self.side_subject[sides] = subject;
+                        self.side_sign[sides] = sign;
+                        self.side_bound[sides] = bound;
+                        sides += 1;
+                    }
+                }
+            }
+            if pass_box {
+                self.box_sides = sides;
+                self.box_equalities = equalities;
+            }
+        }
+        self.sides = sides;
+        self.equalities = equalities;
+    }
+
+    /// Number of inequality sides.
+    pub fn sides(&self) -> usize {
+        self.sides
+    }
+
+    /// Sets the dual regularisation `δ` of the equality rows.
+    pub fn set_equality_regularization(&mut self, delta: f64) {
+        self.equality_weight = 1.0 / delta;
+    }
+
+    /// `1 + ‖(b, e)‖∞`: the scale of the right-hand sides (bounds and equality values).
+    pub fn rhs_scale(&self) -> f64 {
+        1.0 + norm_inf(&self.side_bound[..self.sides])
+            .max(norm_inf(&self.equality_value[..self.equalities]))
+    }
+
+    /// `out_g = a_gᵀ y_k` for every general row.
+    fn values(&self, y: &[f64], out: &mut [f64]) {
+        for st in &self.stages {
+            let yk = &y[st.offset..st.offset + st.n];
+            let c = &self.coefficients[st.coefficient_start..];
+            for (i, g) in st.rows.clone().enumerate() {
+                out[g] = dot(&c[i * st.n..(i + 1) * st.n], yk);
+            }
+        }
+    }
+
+    /// `out += Σ_g a_g x_g` over the general rows (each `a_g` placed at its stage).
+    fn add_transpose(&self, x: &[f64], out: &mut [f64]) {
+        for st in &self.stages {
+            let ok = &mut out[st.offset..st.offset + st.n];
+            let c = &self.coefficients[st.coefficient_start..];
+            for (i, g) in st.rows.clone().enumerate() {
+                if x[g] != 0.0 {
+                    axpy(x[g], &c[i * st.n..(i + 1) * st.n], ok);
+                }
+            }
+        }
+    }
+
+    /// `aᵀy` of equality `i` (its variable, or its general row's value in `values`).
+    #[inline]
+    fn equality_lhs(&self, i: usize, y: &[f64], values: &[f64]) -> f64 {
+        let subject = self.equality_subject[i];
+        if i < self.box_equalities {
+            y[subject]
+        } else {
+            values[subject]
+        }
+    }
+
+    /// `aᵀy` of side `i`.
+    #[inline]
+    fn side_lhs(&self, i: usize, y: &[f64], values: &[f64]) -> f64 {
+        let subject = self.side_subject[i];
+        if i < self.box_sides {
+            y[subject]
+        } else {
+            values[subject]
+        }
+    }
+
+    /// Starting values of the iterate for the least-squares start: `s = λ = 1`, `η = 0`,
+    /// `r_c = 2` (see `RiccatiQp::initial_point`).
+    pub fn unit_start(&mut self) {
+        let m = self.sides;
+        self.s[..m].fill(1.0);
+        self.lambda[..m].fill(1.0);
+        self.r_c[..m].fill(2.0);
+        self.eta.fill(0.0);
+    }
+
+    /// After the least-squares solve: `η ← Δη`, and `s = b − σaᵀy`, `λ = −s`, each shifted
+    /// into the positive orthant (by `1 − min` if its minimum is not positive).
+    pub fn finish_start(&mut self, y: &[f64]) {
+        let m = self.sides;
+        let mut value = std::mem::take(&mut self.value);
+        self.values(y, &mut value);
+        for i in 0..m {
+            let s = self.side_bound[i] - self.side_sign[i] * self.side_lhs(i, y, &value);
+            self.s[i] = s;
+            self.lambda[i] = -s;
+        }
+        self.value = value;
+        let e = self.equalities;
+        self.eta[..e].copy_from_slice(&self.deta[..e]);
+        for v in [&mut self.s[..m], &mut self.lambda[..m]] {
+            let min = v.iter().fold(f64::INFINITY, |a, x| a.min(*x));
+            if min <= 0.0 {
+                for x in v.iter_mut() {
+                    *x += 1.0 - min;
+                }
+            }
+        }
+    }
+
+    /// Warm start from a guess of the signed multipliers (layout of
+    /// [`crate::qp::QpSolution`]): `λ = max(σν, floor)` per side, `η = ν` per equality,
+    /// and `s = max(b, floor)`, the distance of `y = 0` from each bound (raised so that no
+    /// iterate starts on the boundary, where an interior-point step cannot move). Returns
+    /// whether the guess had a non-zero multiplier (an all-zero guess carries no scale
+    /// information, and the caller should start cold instead).
+    pub fn warm_start(
+        &mut self,
+        bounds: &[f64],
+        path: &[f64],
+        terminal: &[f64],
+        floor: f64,
+    ) -> bool {
+        let general = |g: usize| match self.general_target[g] {
+            Target::Path(i) => path[i],
+            Target::Terminal(i) => terminal[i],
+        };
+        let mut informative = false;
+        for i in 0..self.equalities {
+            let subject = self.equality_subject[i];
+            let nu = if i < self.box_equalities {
+                bounds[subject]
+            } else {
+                general(subject)
+            };
+            informative |= nu != 0.0;
+            self.eta[i] = nu;
+        }
+        for i in 0..self.sides {
+            let subject = self.side_subject[i];
+            let nu = if i < self.box_sides {
+                bounds[subject]
+            } else {
+                general(subject)
+            };
+            informative |= nu != 0.0;
+            self.lambda[i] = (self.side_sign[i] * nu).max(floor);
+            self.s[i] = self.side_bound[i].max(floor);
+        }
+        informative
+    }
+
+    /// Residuals at `y`: `r_i = σ aᵀy + s − b` per side and `r_q = aᵀy − e` per equality;
+    /// adds the rows' stationarity term `Σ a (Σ σλ + η)` to `r_d`. Returns
+    /// `(‖r_i‖∞, ‖r_q‖∞)`.
+    pub fn residuals(&mut self, y: &[f64], r_d: &mut [f64]) -> (f64, f64) {
+        let mut value = std::mem::take(&mut self.value);
+        self.values(y, &mut value);
+        self.multiplier.fill(0.0);
+        for i in 0..self.equalities {
+            self.r_q[i] = self.equality_lhs(i, y, &value) - self.equality_value[i];
+            let subject = self.equality_subject[i];
+            if i < self.box_equalities {
+                r_d[subject] += self.eta[i];
+            } else {
+                self.multiplier[subject] += self.eta[i];
+            }
+        }
+        for i in 0..self.sides {
+            let sign = self.side_sign[i];
+            self.r_i[i] = sign * self.side_lhs(i, y, &value) + self.s[i] - self.side_bound[i];
+            let subject = self.side_subject[i];
+            if i < self.box_sides {
+                r_d[subject] += sign * self.lambda[i];
+            } else {
+                self.multiplier[subject] += sign * self.lambda[i];
+            }
+        }
+        self.value = value;
+        self.add_transpose(&self.multiplier, r_d);
+        (
+            norm_inf(&self.r_i[..self.sides]),
+            norm_inf(&self.r_q[..self.equalities]),
+        )
+    }
+
+    /// `μ = sᵀλ / m` (zero without sides).
+    pub fn mu(&self) -> f64 {
+        let m = self.sides;
+        if m == 0 {
+            return 0.0;
+        }
+        dot(&self.s[..m], &self.lambda[..m]) / m as f64
+    }
+
+    /// Sets `r_c = s∘λ` (the predictor).
+    pub fn predictor(&mut self) {
+        let m = self.sides;
+        let (r_c, s, l) = (&mut self.r_c[..m], &self.s[..m], &self.lambda[..m]);
+        for i in 0..m {
+            r_c[i] = s[i] * l[i];
+        }
+    }
+
+    /// Keeps the predictor's directions and sets `r_c = s∘λ + Δs_aff∘Δλ_aff − σμ`
+    /// (Mehrotra's corrector).
+    pub fn corrector(&mut self, sigma_mu: f64) {
+        let m = self.sides;
+        self.ds_aff[..m].copy_from_slice(&self.ds[..m]);
+        self.dlambda_aff[..m].copy_from_slice(&self.dlambda[..m]);
+        let (r_c, s, l) = (&mut self.r_c[..m], &self.s[..m], &self.lambda[..m]);
+        let (ds, dl) = (&self.ds_aff[..m], &self.dlambda_aff[..m]);
+        for i in 0..m {
+            r_c[i] = s[i] * l[i] + ds[i] * dl[i] - sigma_mu;
+        }
+    }
+
+    /// The weights `w` (when `factorize`; `1/s` is computed then, once per iteration) and
+    /// the gradient terms `γ` of every row; adds `Σ γ a` to `q`.
+    pub fn eliminate(&mut self, factorize: bool, q: &mut [f64]) {
+        let m = self.sides;
+        let w_eq = self.equality_weight;
+        if factorize {
+            for i in 0..m {
+                self.inv_s[i] = 1.0 / self.s[i];
+            }
+            self.box_weight.fill(0.0);
+            self.weight.fill(0.0);
+            for i in 0..self.equalities {
+                let subject = self.equality_subject[i];
+                if i < self.box_equalities {
+                    self.box_weight[subject] += w_eq;
+                } else {
+                    self.weight[subject] += w_eq;
+                }
+            }
+        }
+        self.gradient.fill(0.0);
+        for i in 0..self.equalities {
+            let subject = self.equality_subject[i];
+            let gamma = w_eq * self.r_q[i];
+            if i < self.box_equalities {
+                q[subject] += gamma;
+            } else {
+                self.gradient[subject] += gamma;
+            }
+        }
+        let mb = self.box_sides;
+        for i in 0..mb {
+            let var = self.side_subject[i];
+            let inv = self.inv_s[i];
+            if factorize {
+                self.box_weight[var] += self.lambda[i] * inv;
+            }
+            q[var] += self.side_sign[i] * (self.lambda[i] * self.r_i[i] - self.r_c[i]) * inv;
+        }
+        for i in mb..m {
+            let g = self.side_subject[i];
+            let inv = self.inv_s[i];
+            if factorize {
+                self.weight[g] += self.lambda[i] * inv;
+            }
+            self.gradient[g] +=
+                self.side_sign[i] * (self.lambda[i] * self.r_i[i] - self.r_c[i]) * inv;
+        }
+        self.add_transpose(&self.gradient, q);
+    }
+
+    /// Adds the weights `Σ w a aᵀ` of stage `k`'s rows to the lower triangle of its block
+    /// (column-major, leading dimension `ld`, `y_k`'s variables first).
+    pub fn add_weights(&self, k: usize, block: &mut [f64], ld: usize) {
+        let st = &self.stages[k];
+        for (v, w) in self.box_weight[st.offset..st.offset + st.n]
+            .iter()
+            .enumerate()
+        {
+            block[v + v * ld] += w;
+        }
+        let c = &self.coefficients[st.coefficient_start..];
+        for (i, g) in st.rows.clone().enumerate() {
+            let w = self.weight[g];
+            if w == 0.0 {
+                continue;
+            }
+            let a = &c[i * st.n..(i + 1) * st.n];
+            for (j, &aj) in a.iter().enumerate() {
+                if aj != 0.0 {
+                    axpy(w * aj, &a[j..], &mut block[j + j * ld..j * ld + st.n]);
+                }
+            }
+        }
+    }
+
+    /// Recovers `Δs = −r_i − σaᵀΔy`, `Δλ = (−r_c − λΔs)/s` and `Δη = (aᵀΔy + r_q)/δ` from
+    /// the primal direction.
+    pub fn recover(&mut self, dy: &[f64]) {
+        let mut step_value = std::mem::take(&mut self.step_value);
+        self.values(dy, &mut step_value);
+        for i in 0..self.sides {
+            let ds = -self.r_i[i] - self.side_sign[i] * self.side_lhs(i, dy, &step_value);
+            self.ds[i] = ds;
+            self.dlambda[i] = (-self.r_c[i] - self.lambda[i] * ds) * self.inv_s[i];
+        }
+        for i in 0..self.equalities {
+            self.deta[i] =
+                self.equality_weight * (self.equality_lhs(i, dy, &step_value) + self.r_q[i]);
+        }
+        self.step_value = step_value;
+    }
+
+    /// Largest `α ∈ (0, 1]` keeping `s + αΔs ≥ 0` and `λ + αΔλ ≥ 0`.
+    pub fn max_step(&self) -> f64 {
+        let m = self.sides;
+        let mut alpha = 1.0f64;
+        for (v, dv) in [
+            (&self.s[..m], &self.ds[..m]),
+            (&self.lambda[..m], &self.dlambda[..m]),
+        ] {
+            for (x, dx) in v.iter().zip(dv) {
+                if *dx < 0.0 {
+                    alpha = alpha.min(-x / dx);
+                }
+            }
+        }
+        alpha
+    }
+
+    /// `μ` after a step of length `alpha` along the current directions.
+    pub fn mu_after(&self, alpha: f64) -> f64 {
+        let m = self.sides;
+        if m == 0 {
+            return 0.0;
+        }
+        let (s, l, ds, dl) = (
+            &self.s[..m],
+            &self.lambda[..m],
+            &self.ds[..m],
+            &self.dlambda[..m],
+        );
+        let mut sum = 0.0;
+        for i in 0..m {
+            sum += (s[i] + alpha * ds[i]) * (l[i] + alpha * dl[i]);
+        }
+        sum / m as f64
+    }
+
+    /// `s, λ, η += α (Δs, Δλ, Δη)`.
+    pub fn take_step(&mut self, alpha: f64) {
+        let (m, e) = (self.sides, self.equalities);
+        axpy(alpha, &self.ds[..m], &mut self.s[..m]);
+        axpy(alpha, &self.dlambda[..m], &mut self.lambda[..m]);
+        axpy(alpha, &self.deta[..e], &mut self.eta[..e]);
+    }
+
+    /// Whether every multiplier is finite.
+    pub fn finite(&self) -> bool {
+        self.lambda[..self.sides]
+            .iter()
+            .chain(&self.eta[..self.equalities])
+            .all(|v| v.is_finite())
+    }
+
+    /// `max(‖λ‖∞, ‖η‖∞)`.
+    pub fn multiplier_scale(&self) -> f64 {
+        norm_inf(&self.lambda[..self.sides]).max(norm_inf(&self.eta[..self.equalities]))
+    }
+
+    /// `bᵀλ + eᵀη`, the rows' part of a Farkas certificate's value.
+    pub fn farkas_value(&self) -> f64 {
+        dot(&self.side_bound[..self.sides], &self.lambda[..self.sides])
+            + dot(
+                &self.equality_value[..self.equalities],
+                &self.eta[..self.equalities],
+            )
+    }
+
+    /// Writes the signed multipliers `Σ σλ + η` of every row into the solution's bound,
+    /// path and terminal multipliers (which must be zeroed before).
+    pub fn output(&self, bounds: &mut [f64], path: &mut [f64], terminal: &mut [f64]) {
+        let mut general = |g: usize, v: f64| match self.general_target[g] {
+            Target::Path(i) => path[i] += v,
+            Target::Terminal(i) => terminal[i] += v,
+        };
+        for i in 0..self.equalities {
+            let subject = self.equality_subject[i];
+            if i < self.box_equalities {
+                bounds[subject] += self.eta[i];
+            } else {
+                general(subject, self.eta[i]);
+            }
+        }
+        for i in 0..self.sides {
+            let subject = self.side_subject[i];
+            let v = self.side_sign[i] * self.lambda[i];
+            if i < self.box_sides {
+                bounds[subject] += v;
+            } else {
+                general(subject, v);
+            }
+        }
+    }
+}
