@@ -129,13 +129,16 @@ pub struct Rows {
 
 /// `‖v‖∞` (NaN if an entry is NaN).
 pub fn norm_inf(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, x| {
-        if x.is_nan() || m.is_nan() {
-            f64::NAN
-        } else {
-            m.max(x.abs())
-        }
-    })
+    // `f64::max` ignores NaN, so NaN is tracked on the side (branch-free, which lets the
+    // loop vectorise).
+    let (max, nan) = v.iter().fold((0.0f64, false), |(m, nan), x| {
+        (m.max(x.abs()), nan | x.is_nan())
+    });
+    if nan {
+        f64::NAN
+    } else {
+        max
+    }
 }
 
 impl Rows {
@@ -459,15 +462,22 @@ impl Rows {
                 self.multiplier[subject] += self.eta[i];
             }
         }
-        for i in 0..self.sides {
-            let sign = self.side_sign[i];
-            self.r_i[i] = sign * self.side_lhs(i, y, &value) + self.s[i] - self.side_bound[i];
-            let subject = self.side_subject[i];
-            if i < self.box_sides {
-                r_d[subject] += sign * self.lambda[i];
+        let m = self.sides;
+        let mb = self.box_sides;
+        let (subject, sign, bound) = (
+            &self.side_subject[..m],
+            &self.side_sign[..m],
+            &self.side_bound[..m],
+        );
+        let (s, lambda, r_i) = (&self.s[..m], &self.lambda[..m], &mut self.r_i[..m]);
+        for i in 0..m {
+            let (lhs, out) = if i < mb {
+                (y[subject[i]], &mut *r_d)
             } else {
-                self.multiplier[subject] += sign * self.lambda[i];
-            }
+                (value[subject[i]], &mut self.multiplier[..])
+            };
+            r_i[i] = sign[i] * lhs + s[i] - bound[i];
+            out[subject[i]] += sign[i] * lambda[i];
         }
         self.value = value;
         self.add_transpose(&self.multiplier, r_d);
@@ -539,22 +549,25 @@ impl Rows {
             }
         }
         let mb = self.box_sides;
-        for i in 0..mb {
-            let var = self.side_subject[i];
-            let inv = self.inv_s[i];
+        let (subject, sign) = (&self.side_subject[..m], &self.side_sign[..m]);
+        let (lambda, r_i, r_c, inv_s) = (
+            &self.lambda[..m],
+            &self.r_i[..m],
+            &self.r_c[..m],
+            &self.inv_s[..m],
+        );
+        for i in 0..m {
+            let inv = inv_s[i];
+            let gamma = sign[i] * (lambda[i] * r_i[i] - r_c[i]) * inv;
+            let (weights, gradient) = if i < mb {
+                (&mut self.box_weight, &mut *q)
+            } else {
+                (&mut self.weight, &mut self.gradient[..])
+            };
             if factorize {
-                self.box_weight[var] += self.lambda[i] * inv;
+                weights[subject[i]] += lambda[i] * inv;
             }
-            q[var] += self.side_sign[i] * (self.lambda[i] * self.r_i[i] - self.r_c[i]) * inv;
-        }
-        for i in mb..m {
-            let g = self.side_subject[i];
-            let inv = self.inv_s[i];
-            if factorize {
-                self.weight[g] += self.lambda[i] * inv;
-            }
-            self.gradient[g] +=
-                self.side_sign[i] * (self.lambda[i] * self.r_i[i] - self.r_c[i]) * inv;
+            gradient[subject[i]] += gamma;
         }
         self.add_transpose(&self.gradient, q);
     }
@@ -589,10 +602,25 @@ impl Rows {
     pub fn recover(&mut self, dy: &[f64]) {
         let mut step_value = std::mem::take(&mut self.step_value);
         self.values(dy, &mut step_value);
-        for i in 0..self.sides {
-            let ds = -self.r_i[i] - self.side_sign[i] * self.side_lhs(i, dy, &step_value);
-            self.ds[i] = ds;
-            self.dlambda[i] = (-self.r_c[i] - self.lambda[i] * ds) * self.inv_s[i];
+        let m = self.sides;
+        let mb = self.box_sides;
+        let (subject, sign) = (&self.side_subject[..m], &self.side_sign[..m]);
+        let (lambda, r_i, r_c, inv_s) = (
+            &self.lambda[..m],
+            &self.r_i[..m],
+            &self.r_c[..m],
+            &self.inv_s[..m],
+        );
+        let (ds_out, dl_out) = (&mut self.ds[..m], &mut self.dlambda[..m]);
+        for i in 0..m {
+            let lhs = if i < mb {
+                dy[subject[i]]
+            } else {
+                step_value[subject[i]]
+            };
+            let ds = -r_i[i] - sign[i] * lhs;
+            ds_out[i] = ds;
+            dl_out[i] = (-r_c[i] - lambda[i] * ds) * inv_s[i];
         }
         for i in 0..self.equalities {
             self.deta[i] =
@@ -610,8 +638,10 @@ impl Rows {
             (&self.lambda[..m], &self.dlambda[..m]),
         ] {
             for (x, dx) in v.iter().zip(dv) {
-                if *dx < 0.0 {
-                    alpha = alpha.min(-x / dx);
+                // `x + α dx < 0` exactly when `−x/dx < α` (for `dx < 0`): the division is
+                // only needed where the current step would leave the orthant.
+                if *dx < 0.0 && x + alpha * dx < 0.0 {
+                    alpha = -x / dx;
                 }
             }
         }
