@@ -64,7 +64,7 @@ pub struct RiccatiSettings {
     /// Start from the multipliers offered by [`QpSolver::warm_start`] (the SQP's current
     /// ones) instead of the cold least-squares start, when they are not all zero.
     pub warm_start: bool,
-    /// Smallest slack and multiplier of a warm start.
+    /// Smallest slack of a warm start; multipliers start at least at `floor²/s`.
     pub warm_start_floor: f64,
 }
 
