@@ -9,7 +9,7 @@
 //! reserves — and makes the eigen-decompositions smaller.
 
 use super::settings::Regularization;
-use crate::linalg::{is_positive_definite, reconstruct, symmetric_eigen};
+use crate::linalg::{is_positive_definite, symmetric_eigen};
 use crate::model::Sparsity;
 
 /// The connected components of an `n × n` symmetric sparsity pattern.
@@ -105,6 +105,7 @@ pub struct BlockConvexifier {
     vectors: Vec<f64>,
     lambda: Vec<f64>,
     work: Vec<f64>,
+    /// Scratch of the Cholesky test.
     rebuilt: Vec<f64>,
 }
 
@@ -170,17 +171,30 @@ impl BlockConvexifier {
             if self.lambda[..m].iter().all(|&l| l >= -negligible) {
                 continue;
             }
-            for l in &mut self.lambda[..m] {
-                *l = match rule {
+            // `V Λ̃ Vᵀ = H + Σ_k (λ̃_k − λ_k) v_k v_kᵀ`: only the eigenpairs the rule changes
+            // (the negative and the too small ones, usually a few) are added to the
+            // block, `O(m²)` each instead of the `O(m³)` of rebuilding it from all pairs.
+            for k in 0..m {
+                let l = self.lambda[k];
+                let modified = match rule {
                     Regularization::Mirror => l.abs().max(min_eigenvalue),
                     Regularization::Clip => l.max(min_eigenvalue),
-                    Regularization::None => *l,
+                    Regularization::None => l,
                 };
-            }
-            reconstruct(&self.vectors, &self.lambda, m, &mut self.rebuilt);
-            for (j, &gj) in members.iter().enumerate() {
-                for (i, &gi) in members.iter().enumerate() {
-                    block[gi + gj * n] = self.rebuilt[i + j * m];
+                let c = modified - l;
+                if c == 0.0 {
+                    continue;
+                }
+                let v = &self.vectors[k * m..(k + 1) * m];
+                for (j, &gj) in members.iter().enumerate() {
+                    let cj = c * v[j];
+                    for (i, &gi) in members.iter().enumerate().take(j + 1) {
+                        let update = cj * v[i];
+                        block[gi + gj * n] += update;
+                        if i != j {
+                            block[gj + gi * n] += update;
+                        }
+                    }
                 }
             }
             changed = true;
