@@ -53,7 +53,8 @@ pub struct RiccatiSettings {
     /// Tolerance on the residuals `r_d`, `r_e`, `r_i`, `r_q`, relative to `1 +` the data's
     /// norm.
     pub tol_feas: f64,
-    /// Fraction of the distance to the boundary of the positive orthant a step may go.
+    /// Fraction of the distance to the boundary of the positive orthant a step may go,
+    /// at least; it is raised to `1 − μ` once `μ` is smaller than `1 − step_fraction`.
     pub step_fraction: f64,
     /// Dual regularisation `δ` of the equality rows (bounds or constraints with
     /// `lower = upper`), relative to `1 +` the largest diagonal entry of the Hessian: the
@@ -252,7 +253,12 @@ impl RiccatiQp {
             if !self.newton(false) {
                 return QpStatus::Failed;
             }
-            let alpha = (fraction * self.rows.max_step()).min(1.0);
+            // The fraction to the boundary tends to one with `μ` (Mehrotra's heuristic):
+            // a fixed `0.995` caps the reduction of the residuals at about 200 per
+            // iteration, which near the solution costs iterations that a longer step
+            // saves (measured along the benchmark loops: QP iterations per full SQP
+            // solve 7.5 -> 4.8 on the holonomic robot, 19.4 -> 9.2 on the Lagrangian arm).
+            let alpha = (fraction.max(1.0 - r.mu) * self.rows.max_step()).min(1.0);
             self.take_step(alpha);
         }
         QpStatus::Failed
