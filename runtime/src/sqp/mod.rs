@@ -964,3 +964,46 @@ fn decouple_fixed(block: &mut [f64], n: usize, bounds: &Bounds, offset: usize) {
         block[i + i * n] = block[i + i * n].abs();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bounds(lower: Vec<f64>, upper: Vec<f64>) -> Bounds {
+        Bounds {
+            lower,
+            upper,
+            path_lower: Vec::new(),
+            path_upper: Vec::new(),
+            terminal_lower: Vec::new(),
+            terminal_upper: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn fixed_variables_are_decoupled_before_convexification() {
+        // H = [[1, 2, 0], [2, −3, 1], [0, 1, 4]] with w₁ fixed (lower = upper = 0.5): the
+        // free block {0, 2} = diag(1, 4) is convex and must come out unchanged, the fixed
+        // row and column reduce to the diagonal |−3| = 3.
+        let mut h = vec![1.0, 2.0, 0.0, 2.0, -3.0, 1.0, 0.0, 1.0, 4.0];
+        let inf = f64::INFINITY;
+        let b = bounds(vec![-inf, 0.5, -1.0], vec![inf, 0.5, 1.0]);
+        decouple_fixed(&mut h, 3, &b, 0);
+        assert_eq!(h, vec![1.0, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 4.0]);
+        let mut conv = BlockConvexifier::new(&Sparsity::Dense, 3);
+        assert!(!conv.apply(&mut h, Regularization::Mirror, 1e-8));
+        // Without the fixed variable the whole block would have been mirrored: its
+        // determinant is negative, so it has a negative eigenvalue.
+        let mut coupled = vec![1.0, 2.0, 0.0, 2.0, -3.0, 1.0, 0.0, 1.0, 4.0];
+        assert!(conv.apply(&mut coupled, Regularization::Mirror, 1e-8));
+        assert!(
+            (coupled[0] - 1.0).abs() > 1e-3,
+            "the free block changed: {coupled:?}"
+        );
+        // An offset addresses the variables of later stages.
+        let mut g = vec![2.0, -1.0, -1.0, 2.0];
+        let b = bounds(vec![0.0, 0.0, 1.0, -inf], vec![1.0, 1.0, 1.0, inf]);
+        decouple_fixed(&mut g, 2, &b, 2);
+        assert_eq!(g, vec![2.0, 0.0, 0.0, 2.0]);
+    }
+}
