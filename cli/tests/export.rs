@@ -38,6 +38,7 @@ path_lower = [-12.0, -12.0, -12.0, -12.0]
 path_upper = [12.0, 12.0, 12.0, 12.0]
 
 [solver]
+qp = "clarabel"
 max_iter = 30
 tol_stationarity = 1e-9
 
@@ -155,6 +156,55 @@ fn assert_matches(lines: &[String], reference: &[(Vec<f64>, Vec<f64>)]) {
     assert!(reference[0].1.iter().any(|u| u.abs() > 0.1));
 }
 
+/// Asserts that the exported crate in `dir` depends on `nmpc-runtime` only and that no part
+/// of nmpc's compile-time side is in its dependency tree (normal and build edges). Proc-macro
+/// crates (and syn, quote, proc-macro2) may appear only below `nmpc-runtime → through`, or
+/// nowhere when `through` is `None`.
+fn assert_runtime_only_tree(dir: &Path, through: Option<&str>) {
+    let tree = run(cargo().current_dir(dir).args([
+        "tree",
+        "--offline",
+        "-e",
+        "normal,build",
+        "--prefix",
+        "depth",
+    ]));
+    let mut ancestors: Vec<String> = Vec::new();
+    let mut direct = Vec::new();
+    for line in tree.lines().filter(|l| !l.trim().is_empty()) {
+        let digits: String = line.chars().take_while(char::is_ascii_digit).collect();
+        let depth: usize = digits.parse().unwrap();
+        let name = line[digits.len()..].split(' ').next().unwrap().to_string();
+        ancestors.truncate(depth);
+        ancestors.push(name.clone());
+        for banned in [
+            "nmpc",
+            "nmpc-macros",
+            "nmpc-codegen",
+            "nmpc-models",
+            "egg",
+            "prettyplease",
+        ] {
+            assert_ne!(name, banned, "{banned} in the exported tree:\n{tree}");
+        }
+        if depth == 1 {
+            direct.push(name.clone());
+        }
+        let compile_time = line.contains("(proc-macro)")
+            || ["syn", "quote", "proc-macro2"].contains(&name.as_str());
+        if compile_time {
+            assert_eq!(ancestors[1], "nmpc-runtime", "{line}");
+            assert_eq!(
+                Some(ancestors[2].as_str()),
+                through,
+                "{name} comes through {ancestors:?}:\n{tree}"
+            );
+        }
+    }
+    direct.dedup();
+    assert_eq!(direct, ["nmpc-runtime"]);
+}
+
 /// The chapter-3 model of the models crate, compiled by the macro.
 #[path = "../../models/src/point_stabilization/holonomic_model.rs"]
 #[allow(dead_code)]
@@ -181,15 +231,26 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
     use thesis_model::holonomic;
     let model = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../models/src/point_stabilization/holonomic_model.rs");
-    let (_, lines) = export_build_run("thesis-holonomic", &model, THESIS_CONFIG);
-    // The macro path: N = 2, wheel speeds within ±12 rad/s, the same parameters.
+    let (dir, lines) = export_build_run("thesis-holonomic", &model, THESIS_CONFIG);
+    // The default backend is the Riccati one, and with it not a single proc-macro crate is
+    // in the exported crate's dependency tree.
+    let cargo_toml = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap();
+    assert!(
+        cargo_toml.contains("default-features = false"),
+        "{cargo_toml}"
+    );
+    assert_runtime_only_tree(&dir, None);
+    // The macro path: N = 2, wheel speeds within ±12 rad/s, the same parameters, the same
+    // backend.
     let ocp = Ocp::new(holonomic::Model, 2)
         .unwrap()
         .path_bounds(&[-12.0; 4], &[12.0; 4])
         .unwrap()
         .params(&THESIS_PARAMS)
         .unwrap();
-    let mut sqp = Sqp::new(ocp, SqpSettings::default()).unwrap();
+    let mut sqp =
+        Sqp::<_, RiccatiQp>::with_qp_settings(ocp, SqpSettings::default(), Default::default())
+            .unwrap();
     let mut x = [2.0, 2.0, std::f64::consts::PI];
     let mut reference = Vec::new();
     for _ in 0..20 {
@@ -234,50 +295,8 @@ fn exported_controller_builds_offline_and_matches_the_macro_path() {
         &macro_path_controls([2.0, 2.0, std::f64::consts::PI], 25),
     );
 
-    // No part of nmpc's compile-time side in the dependency tree; the only proc-macros
-    // are those clarabel and nalgebra themselves use (derive_builder, enum_dispatch,
-    // thiserror, serde_derive, nalgebra-macros).
-    let tree = run(cargo().current_dir(&dir).args([
-        "tree",
-        "--offline",
-        "-e",
-        "normal,build",
-        "--prefix",
-        "depth",
-    ]));
-    let mut ancestors: Vec<String> = Vec::new();
-    let mut direct = Vec::new();
-    for line in tree.lines().filter(|l| !l.trim().is_empty()) {
-        let digits: String = line.chars().take_while(char::is_ascii_digit).collect();
-        let depth: usize = digits.parse().unwrap();
-        let name = line[digits.len()..].split(' ').next().unwrap().to_string();
-        ancestors.truncate(depth);
-        ancestors.push(name.clone());
-        for banned in [
-            "nmpc",
-            "nmpc-macros",
-            "nmpc-codegen",
-            "nmpc-models",
-            "egg",
-            "prettyplease",
-        ] {
-            assert_ne!(name, banned, "{banned} in the exported tree:\n{tree}");
-        }
-        if depth == 1 {
-            direct.push(name.clone());
-        }
-        let compile_time = line.contains("(proc-macro)")
-            || ["syn", "quote", "proc-macro2"].contains(&name.as_str());
-        if compile_time {
-            assert_eq!(ancestors[1], "nmpc-runtime", "{line}");
-            assert!(
-                ["clarabel", "nalgebra"].contains(&ancestors[2].as_str()),
-                "{name} comes through {ancestors:?}"
-            );
-        }
-    }
-    direct.dedup();
-    assert_eq!(direct, ["nmpc-runtime"]);
+    // With clarabel, its own derives are the only proc-macros in the tree.
+    assert_runtime_only_tree(&dir, Some("clarabel"));
 
     // The generated sources are formatted as `cargo fmt` would (if rustfmt is installed).
     if Command::new("rustfmt").arg("--version").output().is_ok() {

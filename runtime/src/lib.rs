@@ -10,11 +10,14 @@
 //!       ──> closed_loop::simulate (records V_N and ℓ per step for the stability monitor)
 //! ```
 //!
-//! Two QP backends implement [`QpSolver`]: [`ClarabelQp`] (the default of [`Sqp::new`]; a
-//! general sparse interior-point solver with infeasibility certificates) and
+//! Two QP backends implement [`QpSolver`]: `ClarabelQp` (cargo feature `clarabel`, on by
+//! default; a general sparse interior-point solver with infeasibility certificates) and
 //! [`RiccatiQp`] (an interior-point method that solves its Newton systems by a Riccati
 //! recursion over the stages; several times faster on small-state problems and
-//! allocation-free), chosen by the solver's type:
+//! allocation-free), chosen by the solver's type. [`DefaultQp`], the backend of
+//! [`Sqp::new`], is clarabel with the feature and the Riccati backend without it; without
+//! the feature no proc-macro crate is anywhere in the runtime's dependency tree.
+//!
 //!
 //! ```
 //! # use nmpc_runtime::*;
@@ -79,7 +82,9 @@ pub use model::{
     CodegenReport, KernelReport, Model, Sparsity, StageDerivatives, TerminalDerivatives, TimeDomain,
 };
 pub use ocp::{Ocp, OcpError};
-pub use qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiQp, RiccatiSettings};
+#[cfg(feature = "clarabel")]
+pub use qp::{ClarabelQp, ClarabelSettings};
+pub use qp::{DefaultQp, QpSolver, RiccatiQp, RiccatiSettings};
 pub use solution::{
     KktResiduals, Multipliers, OwnedSolution, Solution, SolveError, SolveStatus, Timing,
 };

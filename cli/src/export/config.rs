@@ -22,7 +22,7 @@
 //! terminal_upper = []
 //!
 //! [solver]               # SqpSettings; the defaults are the runtime's
-//! qp = "clarabel"        # or "riccati"
+//! qp = "riccati"         # or "clarabel"
 //! max_iter = 50
 //! max_time_ms = 10.0     # optional wall-clock limit per solve
 //! tol_stationarity = 1e-6
@@ -95,13 +95,20 @@ pub struct BoundsConfig {
 }
 
 /// The QP backend.
+///
+/// The default is the Riccati backend: it is allocation-free and the faster one on the
+/// thesis' models, and with it the exported crate builds the runtime without its `clarabel`
+/// feature, so that no proc-macro crate is anywhere in its dependency tree. Clarabel (which
+/// brings derive_builder, enum_dispatch, thiserror and serde_derive) is the choice for
+/// problems the Riccati backend refuses (a control neither penalised nor bounded) or when
+/// infeasibility certificates matter.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum QpBackend {
     /// Clarabel (general sparse interior point).
-    #[default]
     Clarabel,
     /// The Riccati-recursion interior point (needs every control penalised or bounded).
+    #[default]
     Riccati,
 }
 
@@ -417,17 +424,17 @@ mod tests {
         assert_eq!(r.state.0, vec![f64::NEG_INFINITY; 2]);
         assert_eq!(r.control.1, vec![f64::INFINITY]);
         assert_eq!(r.settings, SqpSettings::default());
-        assert_eq!(r.qp, QpBackend::Clarabel);
+        assert_eq!(r.qp, QpBackend::Riccati);
     }
 
     #[test]
     fn values_are_read_and_checked() {
         let text = "horizon = 3\n[bounds]\ncontrol_lower = [-1.0]\ncontrol_upper = [inf]\n\
-                    [solver]\nqp = \"riccati\"\nmode = \"real-time-iteration\"\nmax_iter = 7\n";
+                    [solver]\nqp = \"clarabel\"\nmode = \"real-time-iteration\"\nmax_iter = 7\n";
         let r = resolve(&parse(text).unwrap(), &shape()).unwrap();
         assert_eq!(r.horizon, 3);
         assert_eq!(r.control, (vec![-1.0], vec![f64::INFINITY]));
-        assert_eq!(r.qp, QpBackend::Riccati);
+        assert_eq!(r.qp, QpBackend::Clarabel);
         assert_eq!(r.settings.mode, nmpc_runtime::SqpMode::RealTimeIteration);
         assert_eq!(r.settings.max_iter, 7);
     }

@@ -25,13 +25,23 @@
 //! multiplier `ν_i`: positive when the upper side is active (`b_i` = upper bound),
 //! negative when the lower side is. Stationarity then reads `HΔ + g + Eᵀλ + Σ_i ν_i a_i = 0`.
 
+#[cfg(feature = "clarabel")]
 pub mod clarabel;
 pub mod riccati;
 
 use std::time::Instant;
 
+#[cfg(feature = "clarabel")]
 pub use self::clarabel::{ClarabelQp, ClarabelSettings};
 pub use self::riccati::{RiccatiQp, RiccatiSettings};
+
+/// The backend of [`crate::Sqp::new`]: [`ClarabelQp`], the general one that certifies
+/// infeasibility, when the `clarabel` feature is on (the default).
+#[cfg(feature = "clarabel")]
+pub type DefaultQp = ClarabelQp;
+/// The backend of [`crate::Sqp::new`]: [`RiccatiQp`], since the `clarabel` feature is off.
+#[cfg(not(feature = "clarabel"))]
+pub type DefaultQp = RiccatiQp;
 use crate::layout::OcpDims;
 
 /// Dimensions and structural non-zeros of the stage-structured QP, fixed at set-up.

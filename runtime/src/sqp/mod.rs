@@ -53,7 +53,7 @@ use self::line_search::{backtrack, LineSearch, Trial};
 use crate::layout::OcpDims;
 use crate::model::{Model, Sparsity};
 use crate::ocp::{Ocp, OcpError};
-use crate::qp::{ClarabelQp, QpData, QpError, QpSolution, QpSolver, QpStatus, QpStructure};
+use crate::qp::{DefaultQp, QpData, QpError, QpSolution, QpSolver, QpStatus, QpStructure};
 use crate::solution::{KktResiduals, Multipliers, Solution, SolveError, SolveStatus, Timing};
 
 /// Why an [`Sqp`] could not be built.
@@ -273,7 +273,7 @@ const NAN_RESIDUALS: KktResiduals = KktResiduals {
 /// assert!((sol.u(0)[0] + 0.5).abs() < 1e-8); // the bound is active
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub struct Sqp<M: Model, Q: QpSolver = ClarabelQp> {
+pub struct Sqp<M: Model, Q: QpSolver = DefaultQp> {
     ocp: Ocp<M>,
     settings: SqpSettings,
     dims: OcpDims,
@@ -306,8 +306,9 @@ impl<M: Model, Q: QpSolver> fmt::Debug for Sqp<M, Q> {
     }
 }
 
-impl<M: Model> Sqp<M, ClarabelQp> {
-    /// A solver for `ocp` with the clarabel QP backend at its default settings.
+impl<M: Model> Sqp<M, DefaultQp> {
+    /// A solver for `ocp` with the [`DefaultQp`] backend (clarabel with the `clarabel`
+    /// feature, the Riccati backend without it) at its default settings.
     pub fn new(ocp: Ocp<M>, settings: SqpSettings) -> Result<Self, SetupError> {
         Self::with_qp_settings(ocp, settings, Default::default())
     }
