@@ -139,7 +139,24 @@ fn tables_plots_and_index_of_constructed_runs() {
             [0.0, -2.0, std::f64::consts::PI],
             30,
         ),
-        run("ch6-poses", "q0 = (0, 0, 0)", [0.3, 0.2, 0.1], 10),
+        run(
+            "ch6-poses",
+            "Lagrangian, q0 = (0, 0, 0)",
+            [0.3, 0.2, 0.1],
+            10,
+        ),
+        run(
+            "ch6-poses",
+            "Newton-Euler, q0 = (0, 0, 0)",
+            [0.3, 0.2, 0.1],
+            10,
+        ),
+        run(
+            "ch6-poses",
+            "Newton-Euler, q0 = (1, 0, 0)",
+            [0.1, 0.2, 0.1],
+            10,
+        ),
     ];
     let outcome = Outcome {
         runs,
@@ -198,6 +215,35 @@ fn tables_plots_and_index_of_constructed_runs() {
     let t = &rendered.text;
     assert!(t.contains("Table 3.1"), "{t}");
     assert!(t.contains("Table 6.4"), "{t}");
+    // Table 6.4's layout: a row per pose, each model's metrics side by side, "-" where a
+    // model has no run for the pose.
+    let side = &t[t.find("Side by side").expect("side-by-side table")..];
+    let header = side.lines().nth(1).unwrap();
+    assert!(
+        header.find("Lagrangian: effort [Nm²]").unwrap()
+            < header.find("Newton-Euler: effort [Nm²]").unwrap(),
+        "{side}"
+    );
+    // Cells are separated by at least two spaces; the metrics are peak torque, effort and
+    // mean solve time per model, and these runs only have an effort.
+    let row = |pose: &str| -> Vec<String> {
+        let line = side.lines().find(|l| l.starts_with(pose)).unwrap();
+        line.split("  ")
+            .map(str::trim)
+            .filter(|c| !c.is_empty())
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(
+        row("q0 = (0, 0, 0)"),
+        ["q0 = (0, 0, 0)", "-", "12.5000", "-", "-", "12.5000", "-"],
+        "{side}"
+    );
+    assert_eq!(
+        row("q0 = (1, 0, 0)"),
+        ["q0 = (1, 0, 0)", "-", "-", "-", "-", "12.5000", "-"],
+        "{side}"
+    );
     assert!(t.contains("(1.9877)"), "{t}");
     assert!(t.contains("effort [Nm²]"), "{t}");
     assert!(t.contains("solve mean [ms]"), "{t}");

@@ -22,6 +22,78 @@ pub fn thesis_table(scenario: &str) -> Option<&'static str> {
     }
 }
 
+/// The metrics a scenario's thesis table compares side by side, if it has such a table: its
+/// runs are labelled `"<group>, <row>"` (e.g. `"Lagrangian, dual, q0 = (0, 0, 0)"`), and the
+/// table has one row per `<row>` and these metrics once per `<group>`.
+pub fn side_by_side(scenario: &str) -> Option<&'static [&'static str]> {
+    match scenario {
+        "ch6-poses" => Some(&["peak torque", "effort", "mean solve time"]),
+        _ => None,
+    }
+}
+
+/// A metric's cell: ours, and the thesis' in parentheses when it prints one.
+fn metric_cell(run: &ScenarioRun, name: &str) -> String {
+    match run.metric(name) {
+        Some(m) => match m.thesis {
+            Some(t) => format!("{} ({})", short(m.value), short(t)),
+            None => short(m.value),
+        },
+        None => "-".into(),
+    }
+}
+
+/// The side-by-side layout of [`side_by_side`]: rows are the labels' `<row>` parts, column
+/// groups their `<group>` parts (both in first-seen order); `None` unless every label has a
+/// group and there are at least two groups.
+fn side_by_side_table(runs: &[&ScenarioRun], metrics: &[&str]) -> Option<String> {
+    let mut groups: Vec<&str> = Vec::new();
+    let mut keys: Vec<&str> = Vec::new();
+    for r in runs {
+        let (group, key) = r.label.split_once(", ")?;
+        if !groups.contains(&group) {
+            groups.push(group);
+        }
+        if !keys.contains(&key) {
+            keys.push(key);
+        }
+    }
+    if groups.len() < 2 {
+        return None;
+    }
+    let mut header = vec!["run".to_string()];
+    for g in &groups {
+        for m in metrics {
+            let unit = runs
+                .iter()
+                .find_map(|r| r.metric(m))
+                .map_or(String::new(), |m| format!(" [{}]", m.unit));
+            header.push(format!("{g}: {m}{unit}"));
+        }
+    }
+    let rows: Vec<Vec<String>> = keys
+        .iter()
+        .map(|key| {
+            let mut row = vec![key.to_string()];
+            for g in &groups {
+                let run = runs
+                    .iter()
+                    .find(|r| r.label.split_once(", ") == Some((g, key)));
+                for m in metrics {
+                    row.push(run.map_or("-".into(), |r| metric_cell(r, m)));
+                }
+            }
+            row
+        })
+        .collect();
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    let rows: Vec<Vec<&str>> = rows
+        .iter()
+        .map(|r| r.iter().map(String::as_str).collect())
+        .collect();
+    Some(aligned(&header, &rows))
+}
+
 /// The scenarios of `runs` in first-seen order, each with its runs.
 pub fn by_scenario(runs: &[ScenarioRun]) -> Vec<(&str, Vec<&ScenarioRun>)> {
     let mut groups: Vec<(&str, Vec<&ScenarioRun>)> = Vec::new();
@@ -96,8 +168,13 @@ pub fn scenario_tables(runs: &[ScenarioRun]) -> String {
                 format!("{name} [{unit}]")
             });
         }
+        // The record's step count, unless a metric already reports it.
+        let steps_column = !cols.iter().any(|(n, _)| n == "steps");
+        if steps_column {
+            header.push("steps".into());
+        }
         header.extend(
-            ["steps", "converged", "solve mean [ms]", "solve max [ms]"]
+            ["converged", "solve mean [ms]", "solve max [ms]"]
                 .iter()
                 .map(|s| s.to_string()),
         );
@@ -109,16 +186,12 @@ pub fn scenario_tables(runs: &[ScenarioRun]) -> String {
             .map(|r| {
                 let mut row = vec![r.label.clone()];
                 for (name, _) in &cols {
-                    row.push(match r.metric(name) {
-                        Some(m) => match m.thesis {
-                            Some(t) => format!("{} ({})", short(m.value), short(t)),
-                            None => short(m.value),
-                        },
-                        None => "-".into(),
-                    });
+                    row.push(metric_cell(r, name));
                 }
                 let (mean, max) = solve_times_ms(r);
-                row.push(r.record.steps().to_string());
+                if steps_column {
+                    row.push(r.record.steps().to_string());
+                }
                 row.push(if r.converged { "yes" } else { "no" }.into());
                 row.push(format!("{mean:.3}"));
                 row.push(format!("{max:.3}"));
@@ -131,6 +204,10 @@ pub fn scenario_tables(runs: &[ScenarioRun]) -> String {
             .map(|r| r.iter().map(String::as_str).collect())
             .collect();
         out.push_str(&aligned(&header, &rows));
+        if let Some(table) = side_by_side(scenario).and_then(|m| side_by_side_table(&runs, m)) {
+            out.push_str("\nSide by side, as in the thesis:\n");
+            out.push_str(&table);
+        }
         if any_thesis {
             out.push_str("(values in parentheses: the thesis')\n");
         }
