@@ -27,7 +27,7 @@ cargo build --quiet --release --example profile
 runs=("$@")
 if [[ ${#runs[@]} -eq 0 ]]; then
     runs=(ch3_holonomic_n2:riccati ch3_holonomic_n2:clarabel ch4_reduced_n25:riccati
-          ch4_robot6_n25:clarabel ch4_robot6_free_n25:riccati ch5_sinusoid_n28:riccati
+          ch4_robot6_n25:riccati ch4_robot6_n25:clarabel ch4_robot6_free_n25:riccati ch5_sinusoid_n28:riccati
           ch5_sinusoid_n28:clarabel ch5_square_n35:riccati ch6_newton_euler_n20:riccati
           ch6_lagrangian_n20:riccati ch6_lagrangian_n20:clarabel)
 fi

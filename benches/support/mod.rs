@@ -326,8 +326,8 @@ pub fn acceleration_reduced_n25() -> Replay<double_integrator::Model> {
 }
 
 /// Chapter 4: the 6-state model (2.45) with the thesis' fixed orientation, N = 25, from the
-/// chapter's second initial state; clarabel only (the Riccati backend does not resolve the
-/// equality bounds x₃ = x₆ = 0, see `acceleration::run_robot`).
+/// chapter's second initial state (the equality bounds x₃ = x₆ = 0 are equality rows of the
+/// Riccati backend); Riccati (recorded) and clarabel.
 pub fn acceleration_robot_n25() -> Replay<robot::Model> {
     let settings = RegulationSettings::thesis();
     let x0 = acceleration::embed(INITIAL_CONDITIONS[1]);
@@ -342,10 +342,11 @@ pub fn acceleration_robot_n25() -> Replay<robot::Model> {
         format!("ch. 4 6-state robot (2.45), fixed orientation, N = 25, x0 = {x0:?}"),
         ocp,
         SqpSettings::default(),
-        "clarabel",
+        "riccati",
         &run,
         |_, _| Vec::new(),
     );
+    r.riccati = Some(RiccatiSettings::default());
     r.clarabel = Some(ClarabelSettings::default());
     r
 }
