@@ -46,20 +46,28 @@ pub fn symmetric_eigen(
 
 /// Householder reduction of the symmetric matrix in `v` to tridiagonal form: diagonal in
 /// `d`, sub-diagonal in `e[1..]`, and `v` overwritten by the orthogonal transformation.
+///
+/// `v` is column-major, so every inner loop runs down a column (a contiguous slice) and is
+/// written as a zip over exact-length slices: the compiler then drops the bounds checks,
+/// which otherwise cost several times the arithmetic at these sizes. The operations and
+/// their order are those of `tred2`, so the results are the same to the last bit.
 fn tridiagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
-    let at = |i: usize, j: usize| i + j * n;
-    for j in 0..n {
-        d[j] = v[at(n - 1, j)];
+    let (d, e) = (&mut d[..n], &mut e[..n]);
+    for (dj, col) in d.iter_mut().zip(v.chunks_exact(n)) {
+        *dj = col[n - 1];
     }
     for i in (1..n).rev() {
         let scale: f64 = d[..i].iter().map(|x| x.abs()).sum();
         let mut h = 0.0;
+        // Columns `0..i` (the part still to be reduced) and column `i`.
+        let (left, right) = v.split_at_mut(i * n);
+        let col_i = &mut right[..n];
         if scale == 0.0 {
             e[i] = d[i - 1];
-            for j in 0..i {
-                d[j] = v[at(i - 1, j)];
-                v[at(i, j)] = 0.0;
-                v[at(j, i)] = 0.0;
+            for ((col_j, dj), vji) in left.chunks_exact_mut(n).zip(&mut d[..i]).zip(&mut *col_i) {
+                *dj = col_j[i - 1];
+                col_j[i] = 0.0;
+                *vji = 0.0;
             }
         } else {
             for x in &mut d[..i] {
@@ -74,72 +82,79 @@ fn tridiagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
             e[i] = scale * g;
             h -= f * g;
             d[i - 1] = f - g;
-            e[..i].fill(0.0);
-            for j in 0..i {
+            let (d, e) = (&mut d[..i], &mut e[..i]);
+            e.fill(0.0);
+            // e = A d (the lower triangle of A, by columns), and column i = d.
+            for (j, col_j) in left.chunks_exact(n).enumerate() {
                 f = d[j];
-                v[at(j, i)] = f;
-                g = e[j] + v[at(j, j)] * f;
-                for k in j + 1..i {
-                    g += v[at(k, j)] * d[k];
-                    e[k] += v[at(k, j)] * f;
+                col_i[j] = f;
+                let col_j = &col_j[j..i];
+                g = e[j] + col_j[0] * f;
+                for ((&vkj, &dk), ek) in col_j[1..].iter().zip(&d[j + 1..]).zip(&mut e[j + 1..]) {
+                    g += vkj * dk;
+                    *ek += vkj * f;
                 }
                 e[j] = g;
             }
             f = 0.0;
-            for j in 0..i {
-                e[j] /= h;
-                f += e[j] * d[j];
+            for (ej, &dj) in e.iter_mut().zip(d.iter()) {
+                *ej /= h;
+                f += *ej * dj;
             }
             let hh = f / (h + h);
-            for j in 0..i {
-                e[j] -= hh * d[j];
+            for (ej, &dj) in e.iter_mut().zip(d.iter()) {
+                *ej -= hh * dj;
             }
-            for j in 0..i {
+            // The rank-2 update A −= d eᵀ + e dᵀ of the lower triangle, by columns.
+            for (j, col_j) in left.chunks_exact_mut(n).enumerate() {
                 f = d[j];
                 g = e[j];
-                for k in j..i {
-                    v[at(k, j)] -= f * e[k] + g * d[k];
+                for ((vkj, &ek), &dk) in col_j[j..i].iter_mut().zip(&e[j..]).zip(&d[j..]) {
+                    *vkj -= f * ek + g * dk;
                 }
-                d[j] = v[at(i - 1, j)];
-                v[at(i, j)] = 0.0;
+                d[j] = col_j[i - 1];
+                col_j[i] = 0.0;
             }
         }
         d[i] = h;
     }
     // Accumulate the transformations.
     for i in 0..n - 1 {
-        v[at(n - 1, i)] = v[at(i, i)];
-        v[at(i, i)] = 1.0;
+        // Columns `0..=i` and column `i + 1`.
+        let (left, right) = v.split_at_mut((i + 1) * n);
+        let col_i = &mut left[i * n..];
+        col_i[n - 1] = col_i[i];
+        col_i[i] = 1.0;
+        let col_next = &mut right[..=i];
         let h = d[i + 1];
         if h != 0.0 {
-            for k in 0..=i {
-                d[k] = v[at(k, i + 1)] / h;
+            let d = &mut d[..=i];
+            for (dk, &vk) in d.iter_mut().zip(col_next.iter()) {
+                *dk = vk / h;
             }
-            for j in 0..=i {
+            for col_j in left.chunks_exact_mut(n) {
+                let col_j = &mut col_j[..=i];
                 let mut g = 0.0;
-                for k in 0..=i {
-                    g += v[at(k, i + 1)] * v[at(k, j)];
+                for (&a, &b) in col_next.iter().zip(col_j.iter()) {
+                    g += a * b;
                 }
-                for k in 0..=i {
-                    v[at(k, j)] -= g * d[k];
+                for (vkj, &dk) in col_j.iter_mut().zip(d.iter()) {
+                    *vkj -= g * dk;
                 }
             }
         }
-        for k in 0..=i {
-            v[at(k, i + 1)] = 0.0;
-        }
+        col_next.fill(0.0);
     }
-    for j in 0..n {
-        d[j] = v[at(n - 1, j)];
-        v[at(n - 1, j)] = 0.0;
+    for (dj, col) in d.iter_mut().zip(v.chunks_exact_mut(n)) {
+        *dj = col[n - 1];
+        col[n - 1] = 0.0;
     }
-    v[at(n - 1, n - 1)] = 1.0;
+    v[n * n - 1] = 1.0;
     e[0] = 0.0;
 }
 
 /// Implicit QL iteration on the tridiagonal matrix `(d, e)`, accumulating into `v`.
 fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
-    let at = |i: usize, j: usize| i + j * n;
     for i in 1..n {
         e[i - 1] = e[i];
     }
@@ -191,10 +206,12 @@ fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
                     c = p / r;
                     p = c * d[i] - s * g;
                     d[i + 1] = h + s * (c * g + s * d[i]);
-                    for k in 0..n {
-                        h = v[at(k, i + 1)];
-                        v[at(k, i + 1)] = s * v[at(k, i)] + c * h;
-                        v[at(k, i)] = c * v[at(k, i)] - s * h;
+                    // The rotation of columns i and i + 1 of V.
+                    let (left, right) = v.split_at_mut((i + 1) * n);
+                    for (vi, vn) in left[i * n..].iter_mut().zip(&mut right[..n]) {
+                        let t = *vn;
+                        *vn = s * *vi + c * t;
+                        *vi = c * *vi - s * t;
                     }
                 }
                 p = -s * s2 * c3 * el1 * e[l] / dl1;
@@ -214,27 +231,35 @@ fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
 /// Whether the symmetric `n × n` matrix `a` (column-major) is positive definite, by
 /// attempting its Cholesky factorisation `A = L Lᵀ` in `scratch` (`n²` entries): it exists,
 /// with positive pivots, exactly for positive definite matrices. `a` is not modified;
-/// non-finite entries give `false`.
+/// non-finite entries give `false` (they make a pivot infinite or NaN).
+///
+/// The factorisation is right-looking: once column `j` of `L` is known, it is subtracted
+/// from the lower triangle of the trailing columns, `A_cc.. −= L_c.,j L_cj`, so every
+/// inner loop runs down a contiguous column. Each entry receives the same subtractions in
+/// the same order as in the dot-product (left-looking) form, so the pivots are the same.
 pub fn is_positive_definite(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
     let l = &mut scratch[..n * n];
     l.copy_from_slice(&a[..n * n]);
     for j in 0..n {
-        let mut d = l[j + j * n];
-        for k in 0..j {
-            d -= l[j + k * n] * l[j + k * n];
-        }
+        let (left, right) = l.split_at_mut((j + 1) * n);
+        let col_j = &mut left[j * n..];
+        let d = col_j[j];
         // `!(d > 0)` also rejects NaN.
-        if d.is_nan() || d <= 0.0 {
+        if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let d = d.sqrt();
-        l[j + j * n] = d;
-        for i in j + 1..n {
-            let mut s = l[i + j * n];
-            for k in 0..j {
-                s -= l[i + k * n] * l[j + k * n];
+        col_j[j] = d;
+        for x in &mut col_j[j + 1..] {
+            *x /= d;
+        }
+        let col_j = &col_j[j + 1..];
+        for (c, col_c) in right.chunks_exact_mut(n).enumerate() {
+            // Column `j + 1 + c`, from its diagonal down.
+            let f = col_j[c];
+            for (x, &y) in col_c[j + 1 + c..].iter_mut().zip(&col_j[c..]) {
+                *x -= y * f;
             }
-            l[i + j * n] = s / d;
         }
     }
     true
@@ -301,6 +326,92 @@ mod tests {
             reconstruct(&v, &lambda, n, &mut back);
             for (x, y) in back.iter().zip(&a0) {
                 assert!((x - y).abs() < 1e-12);
+            }
+        }
+    }
+
+    /// `max |x − y|` over two equally long slices.
+    fn max_difference(x: &[f64], y: &[f64]) -> f64 {
+        x.iter()
+            .zip(y)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+    }
+
+    /// Checks `V Λ Vᵀ = A` and `Vᵀ V = I` to `1e-12` relative to `max |A_ij|`, and the
+    /// positive-definiteness test against the signs of the eigenvalues.
+    fn assert_decomposes(a: &[f64], n: usize) {
+        let mut v = vec![0.0; n * n];
+        let (mut lambda, mut work) = (vec![0.0; n], vec![0.0; n]);
+        assert!(symmetric_eigen(a, n, &mut v, &mut lambda, &mut work));
+        let scale = a.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
+        let mut back = vec![0.0; n * n];
+        reconstruct(&v, &lambda, n, &mut back);
+        let error = max_difference(&back, a) / scale;
+        assert!(error < 1e-12, "n = {n}: reconstruction error {error}");
+        let ones = vec![1.0; n];
+        let mut gram = vec![0.0; n * n];
+        let mut identity = vec![0.0; n * n];
+        for i in 0..n {
+            identity[i + i * n] = 1.0;
+        }
+        // Vᵀ V is the reconstruction of Vᵀ with unit weights.
+        let mut vt = vec![0.0; n * n];
+        for j in 0..n {
+            for i in 0..n {
+                vt[i + j * n] = v[j + i * n];
+            }
+        }
+        reconstruct(&vt, &ones, n, &mut gram);
+        let error = max_difference(&gram, &identity);
+        assert!(error < 1e-12, "n = {n}: orthogonality error {error}");
+        // Away from singular matrices, the Cholesky test agrees with the spectrum.
+        let smallest = lambda.iter().copied().fold(f64::INFINITY, f64::min);
+        if smallest.abs() > 1e-8 * scale {
+            let mut scratch = vec![0.0; n * n];
+            assert_eq!(
+                is_positive_definite(a, n, &mut scratch),
+                smallest > 0.0,
+                "n = {n}"
+            );
+        }
+    }
+
+    #[test]
+    fn random_matrices_of_every_small_size_decompose() {
+        for n in 1..=12 {
+            for seed in 0..4 {
+                // Indefinite.
+                let a = pseudo_random_symmetric(n, 100 * n as u64 + seed);
+                assert_decomposes(&a, n);
+                // Positive definite: B Bᵀ + I.
+                let mut spd = vec![0.0; n * n];
+                for j in 0..n {
+                    for i in 0..n {
+                        spd[i + j * n] = (0..n).map(|k| a[i + k * n] * a[j + k * n]).sum::<f64>()
+                            + if i == j { 1.0 } else { 0.0 };
+                    }
+                }
+                assert_decomposes(&spd, n);
+                // Repeated eigenvalues: Q diag(2, 2, −1, −1, 2, …) Qᵀ with Q the
+                // eigenvectors of `a`.
+                let mut q = vec![0.0; n * n];
+                let (mut l, mut w) = (vec![0.0; n], vec![0.0; n]);
+                assert!(symmetric_eigen(&a, n, &mut q, &mut l, &mut w));
+                let repeated: Vec<f64> =
+                    (0..n).map(|k| if k % 4 < 2 { 2.0 } else { -1.0 }).collect();
+                let mut b = vec![0.0; n * n];
+                reconstruct(&q, &repeated, n, &mut b);
+                assert_decomposes(&b, n);
+                // Sparse, with zero rows: every other row and column of `a` cleared.
+                let mut sparse = a.clone();
+                for j in 0..n {
+                    for i in 0..n {
+                        if i % 2 == 1 || j % 2 == 1 {
+                            sparse[i + j * n] = 0.0;
+                        }
+                    }
+                }
+                assert_decomposes(&sparse, n);
             }
         }
     }
