@@ -40,6 +40,28 @@ pub fn symmetric_eigen(
     let v = &mut vectors[..n * n];
     v.copy_from_slice(&a[..n * n]);
     let (d, e) = (&mut values[..n], &mut work[..n]);
+    // The stage blocks' components are small (mostly 2 to 9 variables), where loop
+    // control costs as much as the arithmetic; each small order therefore gets its own
+    // copy of the algorithm with `n` a constant, whose loops the compiler unrolls. The
+    // arithmetic is the same in every copy.
+    match n {
+        1 => decompose(v, d, e, 1),
+        2 => decompose(v, d, e, 2),
+        3 => decompose(v, d, e, 3),
+        4 => decompose(v, d, e, 4),
+        5 => decompose(v, d, e, 5),
+        6 => decompose(v, d, e, 6),
+        7 => decompose(v, d, e, 7),
+        8 => decompose(v, d, e, 8),
+        9 => decompose(v, d, e, 9),
+        _ => decompose(v, d, e, n),
+    }
+}
+
+/// [`tridiagonalize`] then [`diagonalize`], inlined into each caller so that a constant
+/// `n` propagates into every loop bound.
+#[inline(always)]
+fn decompose(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
     tridiagonalize(v, d, e, n);
     diagonalize(v, d, e, n)
 }
@@ -51,6 +73,7 @@ pub fn symmetric_eigen(
 /// written as a zip over exact-length slices: the compiler then drops the bounds checks,
 /// which otherwise cost several times the arithmetic at these sizes. The operations and
 /// their order are those of `tred2`, so the results are the same to the last bit.
+#[inline(always)]
 fn tridiagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     let (d, e) = (&mut d[..n], &mut e[..n]);
     for (dj, col) in d.iter_mut().zip(v.chunks_exact(n)) {
@@ -154,6 +177,7 @@ fn tridiagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
 }
 
 /// Implicit QL iteration on the tridiagonal matrix `(d, e)`, accumulating into `v`.
+#[inline(always)]
 fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
     for i in 1..n {
         e[i - 1] = e[i];
@@ -238,6 +262,25 @@ fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
 /// inner loop runs down a contiguous column. Each entry receives the same subtractions in
 /// the same order as in the dot-product (left-looking) form, so the pivots are the same.
 pub fn is_positive_definite(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
+    // One copy per small order, as in `symmetric_eigen`.
+    match n {
+        1 => cholesky_succeeds(a, 1, scratch),
+        2 => cholesky_succeeds(a, 2, scratch),
+        3 => cholesky_succeeds(a, 3, scratch),
+        4 => cholesky_succeeds(a, 4, scratch),
+        5 => cholesky_succeeds(a, 5, scratch),
+        6 => cholesky_succeeds(a, 6, scratch),
+        7 => cholesky_succeeds(a, 7, scratch),
+        8 => cholesky_succeeds(a, 8, scratch),
+        9 => cholesky_succeeds(a, 9, scratch),
+        _ => cholesky_succeeds(a, n, scratch),
+    }
+}
+
+/// The body of [`is_positive_definite`], inlined into each caller so that a constant `n`
+/// propagates into every loop bound.
+#[inline(always)]
+fn cholesky_succeeds(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
     let l = &mut scratch[..n * n];
     l.copy_from_slice(&a[..n * n]);
     for j in 0..n {
