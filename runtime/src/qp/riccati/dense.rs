@@ -6,13 +6,20 @@
 //! on the arithmetic.
 
 /// `Σ a_i b_i` over the length of `a` (`b` may be longer).
+///
+/// The sum starts from the first product rather than from `0.0`: the addition `0.0 + x`
+/// only turns `−0.0` into `+0.0`, but as an IEEE operation the compiler must keep it,
+/// one instruction per dot product in the recursion's innermost loops.
 #[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len();
     let b = &b[..n];
-    let mut s = 0.0;
-    for i in 0..n {
-        s += a[i] * b[i];
+    let Some((&a0, a)) = a.split_first() else {
+        return 0.0;
+    };
+    let mut s = a0 * b[0];
+    for (x, y) in a.iter().zip(&b[1..]) {
+        s += x * y;
     }
     s
 }
