@@ -4,7 +4,23 @@
 const MAX_QL_ITERATIONS: usize = 64;
 
 /// `√(a² + b²)` without destructive overflow or underflow.
+///
+/// The direct formula is used where `a² + b²` is safely representable: it is the
+/// innermost dependency chain of the QL sweep (each rotation needs the previous one's
+/// result), and the scaled form adds a division to that chain. Both are accurate to
+/// about one ulp.
+#[inline(always)]
 fn hypot(a: f64, b: f64) -> f64 {
+    let r = (a * a + b * b).sqrt();
+    if r > 1e-150 && r < 1e150 {
+        r
+    } else {
+        scaled_hypot(a, b)
+    }
+}
+
+/// `√(a² + b²)` as `big · √(1 + (small/big)²)`, for arguments near the ends of the range.
+fn scaled_hypot(a: f64, b: f64) -> f64 {
     let (a, b) = (a.abs(), b.abs());
     let (big, small) = if a > b { (a, b) } else { (b, a) };
     if big == 0.0 {
@@ -24,6 +40,14 @@ fn hypot(a: f64, b: f64) -> f64 {
 /// in `V` (the EISPACK `tred2`/`tql2` pair, in the form of the public-domain JAMA
 /// library): about `(4/3 + 6·its) n³` flops. Returns `false` for non-finite input or if
 /// the QL iteration does not converge, never panics.
+///
+/// The algorithm squares entries and multiplies sub-diagonal entries together, which
+/// overflows for entries beyond about `1e154` and silently underflows (wrong results)
+/// below about `1e-154`. It is therefore applied to `2⁻ᵏ A` with `2ᵏ ≤ max |A_ij| <
+/// 2ᵏ⁺¹`, and the eigenvalues are scaled back by `2ᵏ`. Every operation of the algorithm
+/// is homogeneous in the scale of `A` (its shifts and rotations are ratios) and scaling
+/// by a power of two is exact, so for matrices in the normal range the result is bit
+/// for bit that of the unscaled computation.
 pub fn symmetric_eigen(
     a: &[f64],
     n: usize,
@@ -37,9 +61,35 @@ pub fn symmetric_eigen(
     if !a[..n * n].iter().all(|x| x.is_finite()) {
         return false;
     }
+    let largest = a[..n * n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (down, up) = power_of_two_scale(largest);
     let v = &mut vectors[..n * n];
-    v.copy_from_slice(&a[..n * n]);
+    for (x, &y) in v.iter_mut().zip(&a[..n * n]) {
+        *x = y * down;
+    }
     let (d, e) = (&mut values[..n], &mut work[..n]);
+    let converged = sized_decompose(v, d, e, n);
+    for x in d.iter_mut() {
+        *x *= up;
+    }
+    converged
+}
+
+/// `(2⁻ᵏ, 2ᵏ)` with `2ᵏ ≤ x < 2ᵏ⁺¹` for finite `x > 0` (`k` clamped to `±1020`, so that
+/// both factors are normal numbers), and `(1, 1)` for `x = 0`.
+fn power_of_two_scale(x: f64) -> (f64, f64) {
+    if x == 0.0 {
+        return (1.0, 1.0);
+    }
+    // A subnormal `x` has the biased exponent 0; the clamp covers it.
+    let biased = ((x.to_bits() >> 52) & 0x7ff) as i64;
+    let k = (biased - 1023).clamp(-1020, 1020);
+    let power = |k: i64| f64::from_bits(((k + 1023) as u64) << 52);
+    (power(-k), power(k))
+}
+
+/// [`decompose`] with `n` a compile-time constant for the small orders.
+fn sized_decompose(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
     // The stage blocks' components are small (mostly 2 to 9 variables), where loop
     // control costs as much as the arithmetic; each small order therefore gets its own
     // copy of the algorithm with `n` a constant, whose loops the compiler unrolls. The
@@ -455,6 +505,44 @@ mod tests {
                     }
                 }
                 assert_decomposes(&sparse, n);
+            }
+        }
+    }
+
+    #[test]
+    fn hypot_is_accurate_across_the_range() {
+        for (a, b) in [
+            (3.0, 4.0),
+            (0.0, 0.0),
+            (-5.0, 12.0),
+            (1e-300, 0.0),
+            (1e300, 1e300),
+        ] {
+            // Exact for these arguments up to a rounding of the result.
+            let want = if a == 1e300 {
+                1e300 * std::f64::consts::SQRT_2
+            } else {
+                f64::sqrt(a * a + b * b).max(a.abs())
+            };
+            let got = hypot(a, b);
+            assert!(
+                (got - want).abs() <= 2.0 * f64::EPSILON * want,
+                "{a}, {b}: {got}"
+            );
+        }
+    }
+
+    #[test]
+    fn matrices_near_the_ends_of_the_range_decompose() {
+        // Unscaled, the Householder step overflows for the first and the QL sweep
+        // underflows for the second; hypot's direct form is out of range for both.
+        for factor in [1e200, 1e-200, 1e150] {
+            for n in [2, 5, 8] {
+                let a: Vec<f64> = pseudo_random_symmetric(n, 7 + n as u64)
+                    .iter()
+                    .map(|x| x * factor)
+                    .collect();
+                assert_decomposes(&a, n);
             }
         }
     }
