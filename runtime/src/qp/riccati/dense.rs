@@ -80,7 +80,12 @@ pub fn mirror_lower(a: &mut [f64], n: usize) {
 }
 
 /// A lower-triangular `n × n` matrix `L` stored inside a larger column-major matrix with
-/// leading dimension `ld`: `L[i, j] = a[start + i + j·ld]` for `i ≥ j`.
+/// leading dimension `ld`: `L[i, j] = a[start + i + j·ld]` for `i ≥ j`, with the
+/// reciprocals of its diagonal in `inverse_diagonal` (as [`cholesky`] writes them).
+///
+/// The substitutions multiply by the reciprocals instead of dividing by the diagonal: in
+/// the recursion's sweeps every stage's solve waits for the previous stage's, so the
+/// latency of a division (several times that of a multiplication) is paid in series.
 #[derive(Clone, Copy)]
 pub struct Lower<'a> {
     /// The storage of the enclosing matrix.
@@ -91,6 +96,8 @@ pub struct Lower<'a> {
     pub start: usize,
     /// Order of `L`.
     pub n: usize,
+    /// `1 / L[j, j]`, `n` entries.
+    pub inverse_diagonal: &'a [f64],
 }
 
 impl Lower<'_> {
@@ -105,9 +112,10 @@ impl Lower<'_> {
     #[inline(always)]
     pub fn solve(&self, x: &mut [f64]) {
         let x = &mut x[..self.n];
+        let inverse = &self.inverse_diagonal[..self.n];
         for j in 0..self.n {
             let col = self.column(j);
-            let xj = x[j] / col[0];
+            let xj = x[j] * inverse[j];
             x[j] = xj;
             axpy(-xj, &col[1..], &mut x[j + 1..]);
         }
@@ -117,10 +125,11 @@ impl Lower<'_> {
     #[inline(always)]
     pub fn solve_transpose(&self, x: &mut [f64]) {
         let x = &mut x[..self.n];
+        let inverse = &self.inverse_diagonal[..self.n];
         for j in (0..self.n).rev() {
             let col = self.column(j);
             let s = x[j] - dot(&col[1..], &x[j + 1..]);
-            x[j] = s / col[0];
+            x[j] = s * inverse[j];
         }
     }
 }
@@ -132,7 +141,8 @@ const NEGATIVE_PIVOT: f64 = 1e-8;
 
 /// In-place Cholesky factorisation `A = L Lᵀ` of the `n × n` block at (`offset`,
 /// `offset`) of a column-major matrix with leading dimension `ld`, reading and writing
-/// the lower triangle only.
+/// the lower triangle only, and `1 / L[j, j]` into `inverse_diagonal` (`n` entries; the
+/// columns are scaled by it too, one division per column).
 ///
 /// A pivot that comes out below `floor · (1 + A_jj)` (rounding in the Schur complements
 /// of a block with very large entries, as the interior-point weights produce near a
@@ -142,7 +152,15 @@ const NEGATIVE_PIVOT: f64 = 1e-8;
 /// for a non-positive diagonal entry (an unpenalised and unconstrained control) and for a
 /// pivot more negative than rounding explains (an indefinite block).
 #[inline(always)]
-pub fn cholesky(a: &mut [f64], ld: usize, offset: usize, n: usize, floor: f64) -> bool {
+pub fn cholesky(
+    a: &mut [f64],
+    ld: usize,
+    offset: usize,
+    n: usize,
+    floor: f64,
+    inverse_diagonal: &mut [f64],
+) -> bool {
+    let inverse_diagonal = &mut inverse_diagonal[..n];
     for j in 0..n {
         let cj = offset + j + (offset + j) * ld;
         let diagonal = a[cj];
@@ -162,13 +180,15 @@ pub fn cholesky(a: &mut [f64], ld: usize, offset: usize, n: usize, floor: f64) -
             d = minimum;
         }
         let d = d.sqrt();
+        let inverse = 1.0 / d;
         a[cj] = d;
+        inverse_diagonal[j] = inverse;
         for i in j + 1..n {
             let mut s = a[offset + i + (offset + j) * ld];
             for k in 0..j {
                 s -= a[offset + i + (offset + k) * ld] * a[offset + j + (offset + k) * ld];
             }
-            a[offset + i + (offset + j) * ld] = s / d;
+            a[offset + i + (offset + j) * ld] = s * inverse;
         }
     }
     true
@@ -183,13 +203,16 @@ mod tests {
         // A 2 × 2 block at offset 1 of a 3 × 3 matrix: [[4, 2], [2, 5]] = L Lᵀ with
         // L = [[2, 0], [1, 2]].
         let mut a = [9.0, 9.0, 9.0, 9.0, 4.0, 2.0, 9.0, 2.0, 5.0];
-        assert!(cholesky(&mut a, 3, 1, 2, 1e-14));
+        let mut inverse = [0.0; 2];
+        assert!(cholesky(&mut a, 3, 1, 2, 1e-14, &mut inverse));
         assert_eq!((a[4], a[5], a[8]), (2.0, 1.0, 2.0));
+        assert_eq!(inverse, [0.5, 0.5]);
         let l = Lower {
             a: &a,
             ld: 3,
             start: 4,
             n: 2,
+            inverse_diagonal: &inverse,
         };
         // L x = (2, 5) → x = (1, 2); Lᵀ x = (4, 4) → x = (1, 2).
         let mut x = [2.0, 5.0];
@@ -204,15 +227,16 @@ mod tests {
     fn cholesky_rejects_singular_blocks_and_floors_rounding() {
         // [[1, 1], [1, 1]]: the second pivot is 0 but the diagonal is positive, so it is
         // raised to the floor; [[0]] is singular outright.
+        let mut inverse = [0.0; 2];
         let mut a = [1.0, 1.0, 1.0, 1.0];
-        assert!(cholesky(&mut a, 2, 0, 2, 1e-10));
+        assert!(cholesky(&mut a, 2, 0, 2, 1e-10, &mut inverse));
         assert!((a[3] - (2e-10f64).sqrt()).abs() < 1e-15);
         let mut z = [0.0];
-        assert!(!cholesky(&mut z, 1, 0, 1, 1e-10));
+        assert!(!cholesky(&mut z, 1, 0, 1, 1e-10, &mut inverse));
         let mut indefinite = [1.0, 2.0, 2.0, 1.0];
-        assert!(!cholesky(&mut indefinite, 2, 0, 2, 1e-10));
+        assert!(!cholesky(&mut indefinite, 2, 0, 2, 1e-10, &mut inverse));
         let mut nan = [f64::NAN];
-        assert!(!cholesky(&mut nan, 1, 0, 1, 1e-10));
+        assert!(!cholesky(&mut nan, 1, 0, 1, 1e-10, &mut inverse));
     }
 
     #[test]

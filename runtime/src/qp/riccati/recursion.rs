@@ -47,6 +47,8 @@ pub struct Recursion {
     pv: Vec<f64>,
     /// `N` vectors `z_k`.
     z: Vec<f64>,
+    /// `N` vectors `1 / L_jj` of the control blocks' factors (see [`Lower`]).
+    inverse_diagonal: Vec<f64>,
     /// `P_{k+1} J_k` (`NX × NZ`).
     pj: Vec<f64>,
     t: Vec<f64>,
@@ -81,6 +83,7 @@ impl Recursion {
             p: vec![0.0; (n + 1) * nx * nx],
             pv: vec![0.0; (n + 1) * nx],
             z: vec![0.0; n * nu],
+            inverse_diagonal: vec![0.0; n * nu],
             pj: vec![0.0; nx * nz],
             t: vec![0.0; nx],
             v: vec![0.0; nz],
@@ -139,7 +142,8 @@ fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64]) -> bool {
                 col[r] += dot(&j[r * nx..(r + 1) * nx], pjc);
             }
         }
-        if !cholesky(mk, nz, nx, nu, PIVOT_FLOOR) {
+        let inverse_diagonal = &mut rec.inverse_diagonal[OcpDims::block(k, nu)];
+        if !cholesky(mk, nz, nx, nu, PIVOT_FLOOR, inverse_diagonal) {
             return false;
         }
         // Y = L⁻¹ M_ux in the state columns' control rows; P_k = M_xx − YᵀY.
@@ -149,6 +153,7 @@ fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64]) -> bool {
             ld: nz,
             start: nx,
             n: nu,
+            inverse_diagonal,
         };
         for c in 0..nx {
             l.solve(&mut x_cols[c * nz + nx..(c + 1) * nz]);
@@ -200,6 +205,7 @@ fn solve<S: Shape>(
             ld: nz,
             start: nx + nx * nz,
             n: nu,
+            inverse_diagonal: &rec.inverse_diagonal[OcpDims::block(k, nu)],
         }
         .solve(z);
         let pk = &mut rec.pv[OcpDims::block(k, nx)];
@@ -236,6 +242,7 @@ fn solve<S: Shape>(
             ld: nz,
             start: nx + nx * nz,
             n: nu,
+            inverse_diagonal: &rec.inverse_diagonal[OcpDims::block(k, nu)],
         }
         .solve_transpose(du);
         for v in du.iter_mut() {
