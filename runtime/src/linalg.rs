@@ -307,10 +307,12 @@ fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
 /// with positive pivots, exactly for positive definite matrices. `a` is not modified;
 /// non-finite entries give `false` (they make a pivot infinite or NaN).
 ///
-/// The factorisation is right-looking: once column `j` of `L` is known, it is subtracted
-/// from the lower triangle of the trailing columns, `A_cc.. −= L_c.,j L_cj`, so every
-/// inner loop runs down a contiguous column. Each entry receives the same subtractions in
-/// the same order as in the dot-product (left-looking) form, so the pivots are the same.
+/// The factorisation is left-looking by columns: column `j` of `A` receives
+/// `A_·j −= L_·k L_jk` for `k < j`, then its pivot is tested, so a matrix that is not
+/// positive definite costs only the columns up to its first failing pivot (most Hessian
+/// components that reach this test fail it). Every inner loop runs down a contiguous
+/// column, and each entry receives the same subtractions in the same order as in the
+/// dot-product form, so the pivots are the same to the last bit.
 pub fn is_positive_definite(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
     // One copy per small order, as in `symmetric_eigen`.
     match n {
@@ -334,8 +336,15 @@ fn cholesky_succeeds(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
     let l = &mut scratch[..n * n];
     l.copy_from_slice(&a[..n * n]);
     for j in 0..n {
-        let (left, right) = l.split_at_mut((j + 1) * n);
-        let col_j = &mut left[j * n..];
+        // Columns `0..j` of `L` (known) and column `j` of `A`.
+        let (left, right) = l.split_at_mut(j * n);
+        let col_j = &mut right[..n];
+        for col_k in left.chunks_exact(n) {
+            let f = col_k[j];
+            for (x, &y) in col_j[j..].iter_mut().zip(&col_k[j..]) {
+                *x -= y * f;
+            }
+        }
         let d = col_j[j];
         // `!(d > 0)` also rejects NaN.
         if !(d > 0.0 && d.is_finite()) {
@@ -345,14 +354,6 @@ fn cholesky_succeeds(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
         col_j[j] = d;
         for x in &mut col_j[j + 1..] {
             *x /= d;
-        }
-        let col_j = &col_j[j + 1..];
-        for (c, col_c) in right.chunks_exact_mut(n).enumerate() {
-            // Column `j + 1 + c`, from its diagonal down.
-            let f = col_j[c];
-            for (x, &y) in col_c[j + 1 + c..].iter_mut().zip(&col_j[c..]) {
-                *x -= y * f;
-            }
         }
     }
     true
