@@ -54,7 +54,7 @@ pub struct ExportArgs {
     /// Controller configuration: horizon, bounds, parameters, solver settings.
     #[arg(long, value_name = "controller.toml")]
     pub config: Option<PathBuf>,
-    /// Package name of the crate [default: <module>-controller].
+    /// Package name of the crate [default: MODULE-controller, MODULE the module name].
     #[arg(long = "crate-name", value_name = "NAME")]
     pub crate_name: Option<String>,
     /// Path of the nmpc-runtime crate to depend on [default: this repository's runtime].

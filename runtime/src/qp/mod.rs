@@ -17,7 +17,7 @@
 //! finite) is fixed when the solver is built; each iteration passes new values as a
 //! [`QpData`]. Keeping the stage structure in the interface (instead of one sparse matrix)
 //! is what lets a structure-exploiting backend, e.g. a Riccati recursion over the stages,
-//! sit next to the general sparse interior-point backend [`ClarabelQp`].
+//! sit next to the general sparse interior-point backend `ClarabelQp` (cargo feature `clarabel`).
 //!
 //! # Multiplier convention
 //! The QP Lagrangian is `½ΔᵀHΔ + gᵀΔ + λᵀ(EΔ − r) + Σ_i ν_i (a_iᵀΔ − b_i)`, where `E` is

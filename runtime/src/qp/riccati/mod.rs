@@ -3,7 +3,7 @@
 //!
 //! # Method
 //! The inequalities and equalities beyond the dynamics are *rows* `lo ≤ aᵀy_k ≤ hi` of one
-//! stage each ([`rows`]): a row with `lo = hi` is an equality `aᵀy_k = e` with multiplier
+//! stage each (`rows`): a row with `lo = hi` is an equality `aᵀy_k = e` with multiplier
 //! `η`, every other row has one side `σaᵀy_k + s = b` per finite bound, with slack `s ≥ 0`
 //! and multiplier `λ ≥ 0`. The equalities `E y = r` (initial condition and dynamics) have
 //! multipliers `π`. Mehrotra's predictor-corrector method drives the residuals
@@ -13,13 +13,13 @@
 //! r_i = σ aᵀy + s − b,   r_q = aᵀy − e,   r_c = s ∘ λ − σμ
 //! ```
 //!
-//! to zero. Eliminating the rows' directions ([`rows`]) leaves the KKT system of an
+//! to zero. Eliminating the rows' directions (`rows`) leaves the KKT system of an
 //! equality-constrained OCP with stage Hessians `H̃_k = H_k + Σ w a aᵀ` and gradients
 //! `q̃ = r_d + Σ γ a` (block diagonal, because every row involves one stage), which the
-//! Riccati recursion ([`recursion`]) solves in `O(N (NX+NU)³)`. It is factorised once per
+//! Riccati recursion (`recursion`) solves in `O(N (NX+NU)³)`. It is factorised once per
 //! iteration and reused for the corrector, whose right-hand side only needs the vector
 //! sweeps. Every residual is evaluated from the iterate (not updated from the steps), so
-//! the regularisations of the recursion ([`dense::cholesky`]'s pivot floor, the equality
+//! the regularisations of the recursion (`dense::cholesky`'s pivot floor, the equality
 //! rows' `δ`) only perturb the Newton directions, never the solution.
 //!
 //! # Limits
