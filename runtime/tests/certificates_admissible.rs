@@ -301,3 +301,16 @@ fn planar_set_is_the_product_of_the_axes() {
     assert!(AxisLimits::new(0.0, 1.0, 1.0).is_err());
     assert!(AxisLimits::new(1.0, f64::INFINITY, 1.0).is_err());
 }
+
+#[test]
+fn planar_margin_of_a_nan_state_is_nan_not_a_finite_slack() {
+    let set = PlanarAdmissibleSet::THESIS_SECTION_4_5;
+    // Each component NaN in turn, the others well inside: the margin must not hide it.
+    for k in 0..4 {
+        let mut s = [0.1, -0.1, 0.05, 0.0];
+        s[k] = f64::NAN;
+        assert!(set.margin(s).is_nan(), "component {k}: {}", set.margin(s));
+        assert!(!set.contains(s));
+    }
+    assert!(set.margin([0.1, -0.1, 0.05, 0.0]) > 0.0);
+}

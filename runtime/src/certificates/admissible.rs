@@ -289,7 +289,8 @@ impl PlanarAdmissibleSet {
         [a[0], a[1], b[0], b[1]]
     }
 
-    /// The smallest of the six slacks of both axes (positive inside).
+    /// The smallest of the six slacks of both axes (positive inside); NaN if any slack is
+    /// NaN (a NaN state), never a finite margin that would hide it (`f64::min` skips NaN).
     pub fn margin(&self, x: [f64; 4]) -> f64 {
         let a = self.axes[0].margin(x[0], x[2]);
         let b = self.axes[1].margin(x[1], x[3]);
@@ -297,6 +298,12 @@ impl PlanarAdmissibleSet {
             a.position, a.velocity, a.braking, b.position, b.velocity, b.braking,
         ]
         .into_iter()
-        .fold(f64::INFINITY, f64::min)
+        .fold(f64::INFINITY, |m, s| {
+            if s.is_nan() || m.is_nan() {
+                f64::NAN
+            } else {
+                m.min(s)
+            }
+        })
     }
 }
