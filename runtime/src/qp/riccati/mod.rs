@@ -144,7 +144,7 @@ impl RiccatiQp {
     fn residuals(&mut self) -> Residuals {
         let dynamics = self.dynamics_residuals;
         dynamics(self);
-        let (ri, rq) = self.rows.residuals(&self.y, &mut self.r_d);
+        let (ri, rq, mu) = self.rows.residuals(&self.y, &mut self.r_d);
         Residuals {
             dual: norm_inf(&self.r_d),
             dynamics: norm_inf(&self.r_e),
@@ -153,7 +153,7 @@ impl RiccatiQp {
             } else {
                 ri.max(rq)
             },
-            mu: self.rows.mu(),
+            mu,
         }
     }
 

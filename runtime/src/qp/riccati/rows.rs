@@ -122,17 +122,19 @@ pub struct Rows {
     r_c: Vec<f64>,
     ds: Vec<f64>,
     dlambda: Vec<f64>,
-    ds_aff: Vec<f64>,
-    dlambda_aff: Vec<f64>,
     inv_s: Vec<f64>,
+    /// The step limit of the last `recover`.
+    step_limit: f64,
 }
 
 /// `‖v‖∞` (NaN if an entry is NaN).
 pub fn norm_inf(v: &[f64]) -> f64 {
-    // `f64::max` ignores NaN, so NaN is tracked on the side (branch-free, which lets the
-    // loop vectorise).
+    // NaN is tracked on the side, so the maximum can be a plain comparison (which skips
+    // NaN and compiles to one `max` instruction, unlike `f64::max`'s NaN handling); both
+    // are branch-free, which lets the loop vectorise.
     let (max, nan) = v.iter().fold((0.0f64, false), |(m, nan), x| {
-        (m.max(x.abs()), nan | x.is_nan())
+        let a = x.abs();
+        (if a > m { a } else { m }, nan | x.is_nan())
     });
     if nan {
         f64::NAN
@@ -237,9 +239,8 @@ impl Rows {
             r_c: per_side(),
             ds: per_side(),
             dlambda: per_side(),
-            ds_aff: per_side(),
-            dlambda_aff: per_side(),
             inv_s: per_side(),
+            step_limit: 1.0,
         }
     }
 
@@ -348,17 +349,6 @@ impl Rows {
         }
     }
 
-    /// `aᵀy` of equality `i` (its variable, or its general row's value in `values`).
-    #[inline]
-    fn equality_lhs(&self, i: usize, y: &[f64], values: &[f64]) -> f64 {
-        let subject = self.equality_subject[i];
-        if i < self.box_equalities {
-            y[subject]
-        } else {
-            values[subject]
-        }
-    }
-
     /// `aᵀy` of side `i`.
     #[inline]
     fn side_lhs(&self, i: usize, y: &[f64], values: &[f64]) -> f64 {
@@ -454,42 +444,67 @@ impl Rows {
 
     /// Residuals at `y`: `r_i = σ aᵀy + s − b` per side and `r_q = aᵀy − e` per equality;
     /// adds the rows' stationarity term `Σ a (Σ σλ + η)` to `r_d`. Returns
-    /// `(‖r_i‖∞, ‖r_q‖∞)`.
-    pub fn residuals(&mut self, y: &[f64], r_d: &mut [f64]) -> (f64, f64) {
+    /// `(‖r_i‖∞, ‖r_q‖∞, μ)` with `μ = sᵀλ / m` (see [`Rows::mu`]), all three summed or
+    /// maximised in the same pass over the sides (in index order, so that `μ` is the
+    /// same number as `mu()` computes).
+    pub fn residuals(&mut self, y: &[f64], r_d: &mut [f64]) -> (f64, f64, f64) {
         let mut value = std::mem::take(&mut self.value);
         self.values(y, &mut value);
         self.multiplier.fill(0.0);
-        for i in 0..self.equalities {
-            self.r_q[i] = self.equality_lhs(i, y, &value) - self.equality_value[i];
-            let subject = self.equality_subject[i];
-            if i < self.box_equalities {
-                r_d[subject] += self.eta[i];
-            } else {
-                self.multiplier[subject] += self.eta[i];
+        let (e, eb) = (self.equalities, self.box_equalities);
+        // Box equalities address `y` and `r_d`, general ones the row values and `multiplier`;
+        // every subject carries at most one equality, so the split keeps each sum's order.
+        for (range, lhs, out) in [
+            (0..eb, y, &mut *r_d),
+            (eb..e, &value[..], &mut self.multiplier[..]),
+        ] {
+            let subject = &self.equality_subject[range.clone()];
+            let n = subject.len();
+            let (target, eta, r_q) = (
+                &self.equality_value[range.clone()][..n],
+                &self.eta[range.clone()][..n],
+                &mut self.r_q[range][..n],
+            );
+            for i in 0..n {
+                r_q[i] = lhs[subject[i]] - target[i];
+                out[subject[i]] += eta[i];
             }
         }
-        let m = self.sides;
-        let mb = self.box_sides;
-        let (subject, sign, bound) = (
-            &self.side_subject[..m],
-            &self.side_sign[..m],
-            &self.side_bound[..m],
-        );
-        let (s, lambda, r_i) = (&self.s[..m], &self.lambda[..m], &mut self.r_i[..m]);
-        for i in 0..m {
-            let (lhs, out) = if i < mb {
-                (y[subject[i]], &mut *r_d)
-            } else {
-                (value[subject[i]], &mut self.multiplier[..])
-            };
-            r_i[i] = sign[i] * lhs + s[i] - bound[i];
-            out[subject[i]] += sign[i] * lambda[i];
+        let (m, mb) = (self.sides, self.box_sides);
+        let (mut max, mut nan, mut sum) = (0.0f64, false, 0.0f64);
+        // Box sides first, as in the lists: the two sides of one subject stay in order.
+        for (range, lhs, out) in [
+            (0..mb, y, &mut *r_d),
+            (mb..m, &value[..], &mut self.multiplier[..]),
+        ] {
+            let subject = &self.side_subject[range.clone()];
+            let n = subject.len();
+            let (sign, bound, s, lambda, r_i) = (
+                &self.side_sign[range.clone()][..n],
+                &self.side_bound[range.clone()][..n],
+                &self.s[range.clone()][..n],
+                &self.lambda[range.clone()][..n],
+                &mut self.r_i[range][..n],
+            );
+            for i in 0..n {
+                let r = sign[i] * lhs[subject[i]] + s[i] - bound[i];
+                r_i[i] = r;
+                out[subject[i]] += sign[i] * lambda[i];
+                // `0 + s₀λ₀ = s₀λ₀` (no `−0` among positive slacks and multipliers): the
+                // same sum as `dense::dot`.
+                sum += s[i] * lambda[i];
+                let a = r.abs();
+                max = if a > max { a } else { max };
+                nan |= r.is_nan();
+            }
         }
         self.value = value;
         self.add_transpose(&self.multiplier, r_d);
+        let mu = if m == 0 { 0.0 } else { sum / m as f64 };
         (
-            norm_inf(&self.r_i[..self.sides]),
-            norm_inf(&self.r_q[..self.equalities]),
+            if nan { f64::NAN } else { max },
+            norm_inf(&self.r_q[..e]),
+            mu,
         )
     }
 
@@ -511,73 +526,81 @@ impl Rows {
         }
     }
 
-    /// Keeps the predictor's directions and sets `r_c = s∘λ + Δs_aff∘Δλ_aff − σμ`
-    /// (Mehrotra's corrector).
+    /// Sets `r_c = s∘λ + Δs_aff∘Δλ_aff − σμ` (Mehrotra's corrector) from the predictor's
+    /// `r_c = s∘λ` and directions, which must be the current ones; the corrector's
+    /// [`Rows::recover`] then overwrites the directions.
     pub fn corrector(&mut self, sigma_mu: f64) {
         let m = self.sides;
-        self.ds_aff[..m].copy_from_slice(&self.ds[..m]);
-        self.dlambda_aff[..m].copy_from_slice(&self.dlambda[..m]);
-        let (r_c, s, l) = (&mut self.r_c[..m], &self.s[..m], &self.lambda[..m]);
-        let (ds, dl) = (&self.ds_aff[..m], &self.dlambda_aff[..m]);
+        let (r_c, ds, dl) = (&mut self.r_c[..m], &self.ds[..m], &self.dlambda[..m]);
         for i in 0..m {
-            r_c[i] = s[i] * l[i] + ds[i] * dl[i] - sigma_mu;
+            r_c[i] = r_c[i] + ds[i] * dl[i] - sigma_mu;
         }
     }
 
     /// The weights `w` (when `factorize`; `1/s` is computed then, once per iteration) and
     /// the gradient terms `γ` of every row; adds `Σ γ a` to `q`.
     pub fn eliminate(&mut self, factorize: bool, q: &mut [f64]) {
-        let m = self.sides;
-        let w_eq = self.equality_weight;
+        // One copy of the loops per case, so that the test is not made per side.
         if factorize {
-            for i in 0..m {
-                self.inv_s[i] = 1.0 / self.s[i];
-            }
+            self.eliminate_rows::<true>(q);
+        } else {
+            self.eliminate_rows::<false>(q);
+        }
+    }
+
+    /// [`Rows::eliminate`] with `factorize = FACTORIZE`.
+    fn eliminate_rows<const FACTORIZE: bool>(&mut self, q: &mut [f64]) {
+        let w_eq = self.equality_weight;
+        if FACTORIZE {
             self.box_weight.fill(0.0);
             self.weight.fill(0.0);
-            for i in 0..self.equalities {
-                let subject = self.equality_subject[i];
-                if i < self.box_equalities {
-                    self.box_weight[subject] += w_eq;
-                } else {
-                    self.weight[subject] += w_eq;
-                }
-            }
         }
         self.gradient.fill(0.0);
-        for i in 0..self.equalities {
-            let subject = self.equality_subject[i];
-            let gamma = w_eq * self.r_q[i];
-            if i < self.box_equalities {
-                q[subject] += gamma;
-            } else {
-                self.gradient[subject] += gamma;
+        let (e, eb) = (self.equalities, self.box_equalities);
+        for (range, weights, gradient) in [
+            (0..eb, &mut self.box_weight, &mut *q),
+            (eb..e, &mut self.weight, &mut self.gradient[..]),
+        ] {
+            let subject = &self.equality_subject[range.clone()];
+            let r_q = &self.r_q[range][..subject.len()];
+            for (&subject, &r_q) in subject.iter().zip(r_q) {
+                if FACTORIZE {
+                    weights[subject] += w_eq;
+                }
+                gradient[subject] += w_eq * r_q;
             }
         }
-        let mb = self.box_sides;
-        let (subject, sign) = (&self.side_subject[..m], &self.side_sign[..m]);
-        let (lambda, r_i, r_c, inv_s) = (
-            &self.lambda[..m],
-            &self.r_i[..m],
-            &self.r_c[..m],
-            &self.inv_s[..m],
-        );
-        for i in 0..m {
-            let inv = inv_s[i];
-            let gamma = sign[i] * (lambda[i] * r_i[i] - r_c[i]) * inv;
-            let (weights, gradient) = if i < mb {
-                (&mut self.box_weight, &mut *q)
-            } else {
-                (&mut self.weight, &mut self.gradient[..])
-            };
-            if factorize {
-                weights[subject[i]] += lambda[i] * inv;
+        let (m, mb) = (self.sides, self.box_sides);
+        for (range, weights, gradient) in [
+            (0..mb, &mut self.box_weight, &mut *q),
+            (mb..m, &mut self.weight, &mut self.gradient[..]),
+        ] {
+            let subject = &self.side_subject[range.clone()];
+            let n = subject.len();
+            let (sign, s, lambda, r_i, r_c, inv_s) = (
+                &self.side_sign[range.clone()][..n],
+                &self.s[range.clone()][..n],
+                &self.lambda[range.clone()][..n],
+                &self.r_i[range.clone()][..n],
+                &self.r_c[range.clone()][..n],
+                &mut self.inv_s[range][..n],
+            );
+            for i in 0..n {
+                let inv = if FACTORIZE {
+                    let inv = 1.0 / s[i];
+                    inv_s[i] = inv;
+                    inv
+                } else {
+                    inv_s[i]
+                };
+                if FACTORIZE {
+                    weights[subject[i]] += lambda[i] * inv;
+                }
+                gradient[subject[i]] += sign[i] * (lambda[i] * r_i[i] - r_c[i]) * inv;
             }
-            gradient[subject[i]] += gamma;
         }
         self.add_transpose(&self.gradient, q);
     }
-
     /// Adds the weights `Σ w a aᵀ` of stage `k`'s rows to the lower triangle of its block
     /// (column-major, leading dimension `ld`, `y_k`'s variables first).
     pub fn add_weights(&self, k: usize, block: &mut [f64], ld: usize) {
@@ -604,56 +627,63 @@ impl Rows {
     }
 
     /// Recovers `Δs = −r_i − σaᵀΔy`, `Δλ = (−r_c − λΔs)/s` and `Δη = (aᵀΔy + r_q)/δ` from
-    /// the primal direction.
+    /// the primal direction, and in the same pass the step limit of [`Rows::max_step`].
     pub fn recover(&mut self, dy: &[f64]) {
         let mut step_value = std::mem::take(&mut self.step_value);
         self.values(dy, &mut step_value);
-        let m = self.sides;
-        let mb = self.box_sides;
-        let (subject, sign) = (&self.side_subject[..m], &self.side_sign[..m]);
-        let (lambda, r_i, r_c, inv_s) = (
-            &self.lambda[..m],
-            &self.r_i[..m],
-            &self.r_c[..m],
-            &self.inv_s[..m],
-        );
-        let (ds_out, dl_out) = (&mut self.ds[..m], &mut self.dlambda[..m]);
-        for i in 0..m {
-            let lhs = if i < mb {
-                dy[subject[i]]
-            } else {
-                step_value[subject[i]]
-            };
-            let ds = -r_i[i] - sign[i] * lhs;
-            ds_out[i] = ds;
-            dl_out[i] = (-r_c[i] - lambda[i] * ds) * inv_s[i];
+        let (m, mb) = (self.sides, self.box_sides);
+        // The limits of the slacks and of the multipliers, each a running minimum.
+        let (mut alpha_s, mut alpha_l) = (1.0f64, 1.0f64);
+        for (range, lhs) in [(0..mb, dy), (mb..m, &step_value[..])] {
+            let subject = &self.side_subject[range.clone()];
+            let n = subject.len();
+            let (sign, s, lambda, r_i, r_c, inv_s) = (
+                &self.side_sign[range.clone()][..n],
+                &self.s[range.clone()][..n],
+                &self.lambda[range.clone()][..n],
+                &self.r_i[range.clone()][..n],
+                &self.r_c[range.clone()][..n],
+                &self.inv_s[range.clone()][..n],
+            );
+            let (ds_out, dl_out) = (
+                &mut self.ds[range.clone()][..n],
+                &mut self.dlambda[range][..n],
+            );
+            for i in 0..n {
+                let ds = -r_i[i] - sign[i] * lhs[subject[i]];
+                let dl = (-r_c[i] - lambda[i] * ds) * inv_s[i];
+                ds_out[i] = ds;
+                dl_out[i] = dl;
+                // `x + α dx < 0` exactly when `−x/dx < α`; it implies `dx < 0` since every
+                // slack and multiplier is positive, and the division is only needed where
+                // the current step would leave the orthant.
+                if s[i] + alpha_s * ds < 0.0 {
+                    alpha_s = -s[i] / ds;
+                }
+                if lambda[i] + alpha_l * dl < 0.0 {
+                    alpha_l = -lambda[i] / dl;
+                }
+            }
         }
-        for i in 0..self.equalities {
-            self.deta[i] =
-                self.equality_weight * (self.equality_lhs(i, dy, &step_value) + self.r_q[i]);
+        self.step_limit = if alpha_l < alpha_s { alpha_l } else { alpha_s };
+        let (e, eb) = (self.equalities, self.box_equalities);
+        let w_eq = self.equality_weight;
+        for (range, lhs) in [(0..eb, dy), (eb..e, &step_value[..])] {
+            let subject = &self.equality_subject[range.clone()];
+            let n = subject.len();
+            let (r_q, deta) = (&self.r_q[range.clone()][..n], &mut self.deta[range][..n]);
+            for i in 0..n {
+                deta[i] = w_eq * (lhs[subject[i]] + r_q[i]);
+            }
         }
         self.step_value = step_value;
     }
 
-    /// Largest `α ∈ (0, 1]` keeping `s + αΔs ≥ 0` and `λ + αΔλ ≥ 0`.
+    /// Largest `α ∈ (0, 1]` keeping `s + αΔs ≥ 0` and `λ + αΔλ ≥ 0` for the directions of
+    /// the last [`Rows::recover`] (which computes it).
     pub fn max_step(&self) -> f64 {
-        let m = self.sides;
-        let mut alpha = 1.0f64;
-        for (v, dv) in [
-            (&self.s[..m], &self.ds[..m]),
-            (&self.lambda[..m], &self.dlambda[..m]),
-        ] {
-            for (x, dx) in v.iter().zip(dv) {
-                // `x + α dx < 0` exactly when `−x/dx < α` (for `dx < 0`): the division is
-                // only needed where the current step would leave the orthant.
-                if *dx < 0.0 && x + alpha * dx < 0.0 {
-                    alpha = -x / dx;
-                }
-            }
-        }
-        alpha
+        self.step_limit
     }
-
     /// `μ` after a step of length `alpha` along the current directions.
     pub fn mu_after(&self, alpha: f64) -> f64 {
         let m = self.sides;
