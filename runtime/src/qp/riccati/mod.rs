@@ -37,7 +37,7 @@ mod shape;
 use std::time::Instant;
 
 use self::recursion::Recursion;
-use self::rows::{norm_inf, Rows};
+use self::rows::{norm_inf, Rows, Step};
 use self::shape::{Dynamic, Fixed, Shape};
 use super::{QpData, QpError, QpGuess, QpSolution, QpSolver, QpStatus, QpStructure};
 use crate::layout::OcpDims;
@@ -119,6 +119,8 @@ struct Residuals {
     dynamics: f64,
     rows: f64,
     mu: f64,
+    /// `max(‖λ‖∞, ‖η‖∞)` of the rows' multipliers.
+    multiplier_scale: f64,
 }
 
 impl Residuals {
@@ -140,11 +142,13 @@ fn hessian_block(d: &OcpDims, k: usize) -> std::ops::Range<usize> {
 }
 
 impl RiccatiQp {
-    /// `r_d = H y + g + Eᵀπ + (rows)`, `r_e = E y − r`, and the rows' residuals.
+    /// `r_d = H y + g + Eᵀπ + (rows)`, `r_e = E y − r`, and the rows' residuals
+    /// (which set the predictor's `r_c = s∘λ`).
     fn residuals(&mut self) -> Residuals {
         let dynamics = self.dynamics_residuals;
         dynamics(self);
-        let (ri, rq, mu) = self.rows.residuals(&self.y, &mut self.r_d);
+        let rows = self.rows.residuals(&self.y, &mut self.r_d);
+        let (ri, rq) = (rows.sides, rows.equalities);
         Residuals {
             dual: norm_inf(&self.r_d),
             dynamics: norm_inf(&self.r_e),
@@ -153,18 +157,19 @@ impl RiccatiQp {
             } else {
                 ri.max(rq)
             },
-            mu,
+            mu: rows.mu,
+            multiplier_scale: rows.multiplier_scale,
         }
     }
 
-    /// Builds the Newton system for the current `r_c` (factorising it if `factorize`) and
+    /// Builds the Newton system for `step` (factorising it for [`Step::Factorize`]) and
     /// solves it into `dy, dpi` and the rows' directions. Returns `false` if a control
     /// block is not positive definite.
-    fn newton(&mut self, factorize: bool) -> bool {
+    fn newton(&mut self, step: Step) -> bool {
         let d = self.d;
         self.q_tilde.copy_from_slice(&self.r_d);
-        self.rows.eliminate(factorize, &mut self.q_tilde);
-        if factorize {
+        self.rows.eliminate(step, &mut self.q_tilde);
+        if step == Step::Factorize {
             for k in 0..=d.horizon {
                 let ld = if k < d.horizon { d.nz() } else { d.nx };
                 let block = self.recursion.block_mut(k);
@@ -225,7 +230,7 @@ impl RiccatiQp {
             if self.converged(&r) {
                 return QpStatus::Solved;
             }
-            if self.looks_infeasible() {
+            if self.looks_infeasible(r.multiplier_scale) {
                 return QpStatus::Infeasible;
             }
             if deadline.is_some_and(|t| Instant::now() >= t) {
@@ -233,24 +238,22 @@ impl RiccatiQp {
             }
             *iterations = it + 1;
             if m == 0 {
-                if !self.newton(true) {
+                if !self.newton(Step::Factorize) {
                     return QpStatus::Failed;
                 }
                 self.take_step(1.0);
                 continue;
             }
 
-            // Predictor (affine scaling): r_c = s∘λ.
-            self.rows.predictor();
-            if !self.newton(true) {
+            // Predictor (affine scaling): r_c = s∘λ (set by `residuals`).
+            if !self.newton(Step::Factorize) {
                 return QpStatus::Failed;
             }
             let alpha = self.rows.max_step();
             let sigma = (self.rows.mu_after(alpha) / r.mu).powi(3).clamp(0.0, 1.0);
 
             // Corrector: r_c = s∘λ + Δs_aff∘Δλ_aff − σμ, with the same factorisation.
-            self.rows.corrector(sigma * r.mu);
-            if !self.newton(false) {
+            if !self.newton(Step::Correct(sigma * r.mu)) {
                 return QpStatus::Failed;
             }
             // The fraction to the boundary tends to one with `μ` (Mehrotra's heuristic):
@@ -278,7 +281,8 @@ impl RiccatiQp {
         self.rows.unit_start();
         // With y = 0, λ = s = 1 and r_c = 2 the Newton system's gradient is g − Cᵀb.
         self.residuals();
-        if !self.newton(true) {
+        self.rows.set_complementarity(2.0);
+        if !self.newton(Step::Factorize) {
             return false;
         }
         self.y.copy_from_slice(&self.dy);
@@ -290,8 +294,9 @@ impl RiccatiQp {
     /// Farkas test on the current (diverging) multipliers: `(π, λ, η)/scale` nearly
     /// satisfies `Eᵀπ + Σ a (Σσλ + η) = 0` with `rᵀπ + bᵀλ + eᵀη < 0`, which proves the
     /// constraints inconsistent.
-    fn looks_infeasible(&self) -> bool {
-        let scale = self.rows.multiplier_scale().max(norm_inf(&self.pi));
+    /// `multiplier_scale` is the rows' `max(‖λ‖∞, ‖η‖∞)`.
+    fn looks_infeasible(&self, multiplier_scale: f64) -> bool {
+        let scale = multiplier_scale.max(norm_inf(&self.pi));
         if scale < 1e6 {
             return false;
         }

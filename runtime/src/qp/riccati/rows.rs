@@ -127,15 +127,46 @@ pub struct Rows {
     step_limit: f64,
 }
 
+/// Which right-hand side [`Rows::eliminate`] builds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Step {
+    /// New weights (the system is factorised) with the current `r_c`: the predictor, the
+    /// starting point, or a problem without sides.
+    Factorize,
+    /// The same weights, with Mehrotra's corrector `r_c = s∘λ + Δs_aff∘Δλ_aff − σμ` for
+    /// this `σμ`.
+    Correct(f64),
+}
+
+/// The rows' residual norms and complementarity at an iterate (see [`Rows::residuals`]).
+#[derive(Clone, Copy, Debug)]
+pub struct RowResiduals {
+    /// `‖r_i‖∞`.
+    pub sides: f64,
+    /// `‖r_q‖∞`.
+    pub equalities: f64,
+    /// `μ = sᵀλ / m` (zero without sides).
+    pub mu: f64,
+    /// `max(‖λ‖∞, ‖η‖∞)`.
+    pub multiplier_scale: f64,
+}
+
+/// One step of `‖·‖∞` (see [`norm_inf`]): the running maximum `max` of `|x|` and whether
+/// a NaN was seen.
+#[inline(always)]
+fn max_abs(max: f64, nan: bool, x: f64) -> (f64, bool) {
+    let a = x.abs();
+    (if a > max { a } else { max }, nan | x.is_nan())
+}
+
 /// `‖v‖∞` (NaN if an entry is NaN).
 pub fn norm_inf(v: &[f64]) -> f64 {
     // NaN is tracked on the side, so the maximum can be a plain comparison (which skips
     // NaN and compiles to one `max` instruction, unlike `f64::max`'s NaN handling); both
     // are branch-free, which lets the loop vectorise.
-    let (max, nan) = v.iter().fold((0.0f64, false), |(m, nan), x| {
-        let a = x.abs();
-        (if a > m { a } else { m }, nan | x.is_nan())
-    });
+    let (max, nan) = v
+        .iter()
+        .fold((0.0f64, false), |(m, nan), &x| max_abs(m, nan, x));
     if nan {
         f64::NAN
     } else {
@@ -360,13 +391,12 @@ impl Rows {
         }
     }
 
-    /// Starting values of the iterate for the least-squares start: `s = λ = 1`, `η = 0`,
-    /// `r_c = 2` (see `RiccatiQp::initial_point`).
+    /// Starting values of the iterate for the least-squares start: `s = λ = 1`, `η = 0`
+    /// (see `RiccatiQp::initial_point`).
     pub fn unit_start(&mut self) {
         let m = self.sides;
         self.s[..m].fill(1.0);
         self.lambda[..m].fill(1.0);
-        self.r_c[..m].fill(2.0);
         self.eta.fill(0.0);
     }
 
@@ -443,11 +473,11 @@ impl Rows {
     }
 
     /// Residuals at `y`: `r_i = σ aᵀy + s − b` per side and `r_q = aᵀy − e` per equality;
-    /// adds the rows' stationarity term `Σ a (Σ σλ + η)` to `r_d`. Returns
-    /// `(‖r_i‖∞, ‖r_q‖∞, μ)` with `μ = sᵀλ / m` (see [`Rows::mu`]), all three summed or
-    /// maximised in the same pass over the sides (in index order, so that `μ` is the
-    /// same number as `mu()` computes).
-    pub fn residuals(&mut self, y: &[f64], r_d: &mut [f64]) -> (f64, f64, f64) {
+    /// adds the rows' stationarity term `Σ a (Σ σλ + η)` to `r_d` and sets the
+    /// predictor's complementarity residual `r_c = s∘λ`. The norms and `μ` are taken in
+    /// the same passes (sums in index order, so that `μ` is the number [`Rows::mu`]
+    /// computes).
+    pub fn residuals(&mut self, y: &[f64], r_d: &mut [f64]) -> RowResiduals {
         let mut value = std::mem::take(&mut self.value);
         self.values(y, &mut value);
         self.multiplier.fill(0.0);
@@ -471,7 +501,7 @@ impl Rows {
             }
         }
         let (m, mb) = (self.sides, self.box_sides);
-        let (mut max, mut nan, mut sum) = (0.0f64, false, 0.0f64);
+        let (mut r_max, mut r_nan, mut sum) = (0.0f64, false, 0.0f64);
         // Box sides first, as in the lists: the two sides of one subject stay in order.
         for (range, lhs, out) in [
             (0..mb, y, &mut *r_d),
@@ -479,33 +509,37 @@ impl Rows {
         ] {
             let subject = &self.side_subject[range.clone()];
             let n = subject.len();
-            let (sign, bound, s, lambda, r_i) = (
+            let (sign, bound, s, lambda) = (
                 &self.side_sign[range.clone()][..n],
                 &self.side_bound[range.clone()][..n],
                 &self.s[range.clone()][..n],
                 &self.lambda[range.clone()][..n],
-                &mut self.r_i[range][..n],
             );
+            let (r_i, r_c) = (&mut self.r_i[range.clone()][..n], &mut self.r_c[range][..n]);
+            // Equal lengths: one bounds check per side covers both `lhs` and `out`.
+            let out = &mut out[..lhs.len()];
             for i in 0..n {
                 let r = sign[i] * lhs[subject[i]] + s[i] - bound[i];
                 r_i[i] = r;
                 out[subject[i]] += sign[i] * lambda[i];
+                let c = s[i] * lambda[i];
+                r_c[i] = c;
                 // `0 + s₀λ₀ = s₀λ₀` (no `−0` among positive slacks and multipliers): the
                 // same sum as `dense::dot`.
-                sum += s[i] * lambda[i];
-                let a = r.abs();
-                max = if a > max { a } else { max };
-                nan |= r.is_nan();
+                sum += c;
+                (r_max, r_nan) = max_abs(r_max, r_nan, r);
             }
         }
         self.value = value;
         self.add_transpose(&self.multiplier, r_d);
-        let mu = if m == 0 { 0.0 } else { sum / m as f64 };
-        (
-            if nan { f64::NAN } else { max },
-            norm_inf(&self.r_q[..e]),
-            mu,
-        )
+        RowResiduals {
+            sides: if r_nan { f64::NAN } else { r_max },
+            equalities: norm_inf(&self.r_q[..e]),
+            mu: if m == 0 { 0.0 } else { sum / m as f64 },
+            // A separate pass: over a contiguous slice the maximum vectorises, which
+            // costs less than one more step per side in the loop above.
+            multiplier_scale: norm_inf(&self.lambda[..m]).max(norm_inf(&self.eta[..e])),
+        }
     }
 
     /// `μ = sᵀλ / m` (zero without sides).
@@ -517,39 +551,29 @@ impl Rows {
         dot(&self.s[..m], &self.lambda[..m]) / m as f64
     }
 
-    /// Sets `r_c = s∘λ` (the predictor).
-    pub fn predictor(&mut self) {
+    /// Sets `r_c = c` on every side (the starting point's right-hand side, after
+    /// [`Rows::residuals`] set it to `s∘λ`).
+    pub fn set_complementarity(&mut self, c: f64) {
         let m = self.sides;
-        let (r_c, s, l) = (&mut self.r_c[..m], &self.s[..m], &self.lambda[..m]);
-        for i in 0..m {
-            r_c[i] = s[i] * l[i];
-        }
+        self.r_c[..m].fill(c);
     }
 
-    /// Sets `r_c = s∘λ + Δs_aff∘Δλ_aff − σμ` (Mehrotra's corrector) from the predictor's
-    /// `r_c = s∘λ` and directions, which must be the current ones; the corrector's
-    /// [`Rows::recover`] then overwrites the directions.
-    pub fn corrector(&mut self, sigma_mu: f64) {
-        let m = self.sides;
-        let (r_c, ds, dl) = (&mut self.r_c[..m], &self.ds[..m], &self.dlambda[..m]);
-        for i in 0..m {
-            r_c[i] = r_c[i] + ds[i] * dl[i] - sigma_mu;
-        }
-    }
-
-    /// The weights `w` (when `factorize`; `1/s` is computed then, once per iteration) and
-    /// the gradient terms `γ` of every row; adds `Σ γ a` to `q`.
-    pub fn eliminate(&mut self, factorize: bool, q: &mut [f64]) {
+    /// The weights `w` and `1/s` (for [`Step::Factorize`]) and the gradient terms `γ` of
+    /// every row; adds `Σ γ a` to `q`. [`Step::Correct`] first turns the predictor's
+    /// `r_c = s∘λ` into Mehrotra's corrector `r_c = s∘λ + Δs_aff∘Δλ_aff − σμ`, with the
+    /// predictor's directions (which must be the current ones; the corrector's
+    /// [`Rows::recover`] then overwrites them).
+    pub fn eliminate(&mut self, step: Step, q: &mut [f64]) {
         // One copy of the loops per case, so that the test is not made per side.
-        if factorize {
-            self.eliminate_rows::<true>(q);
-        } else {
-            self.eliminate_rows::<false>(q);
+        match step {
+            Step::Factorize => self.eliminate_rows::<true>(0.0, q),
+            Step::Correct(sigma_mu) => self.eliminate_rows::<false>(sigma_mu, q),
         }
     }
 
-    /// [`Rows::eliminate`] with `factorize = FACTORIZE`.
-    fn eliminate_rows<const FACTORIZE: bool>(&mut self, q: &mut [f64]) {
+    /// [`Rows::eliminate`]: `FACTORIZE` for [`Step::Factorize`], else the corrector with
+    /// `σμ = sigma_mu`.
+    fn eliminate_rows<const FACTORIZE: bool>(&mut self, sigma_mu: f64, q: &mut [f64]) {
         let w_eq = self.equality_weight;
         if FACTORIZE {
             self.box_weight.fill(0.0);
@@ -577,30 +601,37 @@ impl Rows {
         ] {
             let subject = &self.side_subject[range.clone()];
             let n = subject.len();
-            let (sign, s, lambda, r_i, r_c, inv_s) = (
+            let (sign, s, lambda, r_i, ds, dl) = (
                 &self.side_sign[range.clone()][..n],
                 &self.s[range.clone()][..n],
                 &self.lambda[range.clone()][..n],
                 &self.r_i[range.clone()][..n],
-                &self.r_c[range.clone()][..n],
+                &self.ds[range.clone()][..n],
+                &self.dlambda[range.clone()][..n],
+            );
+            let (r_c, inv_s) = (
+                &mut self.r_c[range.clone()][..n],
                 &mut self.inv_s[range][..n],
             );
+            // Equal lengths: one bounds check per side covers both targets.
+            let weights = &mut weights[..gradient.len()];
             for i in 0..n {
-                let inv = if FACTORIZE {
+                let (inv, rc) = if FACTORIZE {
                     let inv = 1.0 / s[i];
                     inv_s[i] = inv;
-                    inv
-                } else {
-                    inv_s[i]
-                };
-                if FACTORIZE {
                     weights[subject[i]] += lambda[i] * inv;
-                }
-                gradient[subject[i]] += sign[i] * (lambda[i] * r_i[i] - r_c[i]) * inv;
+                    (inv, r_c[i])
+                } else {
+                    let rc = r_c[i] + ds[i] * dl[i] - sigma_mu;
+                    r_c[i] = rc;
+                    (inv_s[i], rc)
+                };
+                gradient[subject[i]] += sign[i] * (lambda[i] * r_i[i] - rc) * inv;
             }
         }
         self.add_transpose(&self.gradient, q);
     }
+
     /// Adds the weights `Σ w a aᵀ` of stage `k`'s rows to the lower triangle of its block
     /// (column-major, leading dimension `ld`, `y_k`'s variables first).
     pub fn add_weights(&self, k: usize, block: &mut [f64], ld: usize) {
@@ -657,10 +688,14 @@ impl Rows {
                 // `x + α dx < 0` exactly when `−x/dx < α`; it implies `dx < 0` since every
                 // slack and multiplier is positive, and the division is only needed where
                 // the current step would leave the orthant.
-                if s[i] + alpha_s * ds < 0.0 {
+                //
+                // The full step is tested first: for `α ≤ 1` and `dx < 0`, rounding is
+                // monotone, so `fl(x + fl(α dx)) ≥ fl(x + dx)`; a side that the full step
+                // keeps non-negative is never limiting (and `x + dx` needs no product).
+                if s[i] + ds < 0.0 && s[i] + alpha_s * ds < 0.0 {
                     alpha_s = -s[i] / ds;
                 }
-                if lambda[i] + alpha_l * dl < 0.0 {
+                if lambda[i] + dl < 0.0 && lambda[i] + alpha_l * dl < 0.0 {
                     alpha_l = -lambda[i] / dl;
                 }
             }
@@ -717,11 +752,6 @@ impl Rows {
             .iter()
             .chain(&self.eta[..self.equalities])
             .all(|v| v.is_finite())
-    }
-
-    /// `max(‖λ‖∞, ‖η‖∞)`.
-    pub fn multiplier_scale(&self) -> f64 {
-        norm_inf(&self.lambda[..self.sides]).max(norm_inf(&self.eta[..self.equalities]))
     }
 
     /// `bᵀλ + eᵀη`, the rows' part of a Farkas certificate's value.
