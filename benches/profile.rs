@@ -7,6 +7,9 @@
 //! callgrind_annotate --inclusive=yes callgrind.out.<pid> | head -60
 //! ```
 //!
+//! A third argument `rti` profiles one real-time iteration (preparation + feedback) per
+//! recorded state instead of a full solve.
+//!
 //! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
 //! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).
 //! Only `profile_loop` is collected: the loop's recording at set-up is not.
@@ -20,26 +23,33 @@ use std::hint::black_box;
 use nmpc::{ClarabelQp, Model, QpSolver, RiccatiQp, SqpMode};
 use support::Replay;
 
-/// Solves every recorded state once, in order (solve 0 cold, the others warm-started).
+/// Solves every recorded state once, in order (solve 0 cold, the others warm-started),
+/// by full SQP or, in [`SqpMode::RealTimeIteration`], by one real-time iteration each.
 #[inline(never)]
-fn profile_loop<M: Model + Clone, Q: QpSolver>(r: &Replay<M>, sqp: &mut nmpc::Sqp<M, Q>) -> f64 {
+fn profile_loop<M: Model + Clone, Q: QpSolver>(
+    r: &Replay<M>,
+    sqp: &mut nmpc::Sqp<M, Q>,
+    mode: SqpMode,
+) -> f64 {
     let mut total = 0.0;
     for n in 0..r.len() {
-        total += r.solve(sqp, n).objective;
+        total += match mode {
+            SqpMode::RealTimeIteration => r.rti(sqp, n).objective,
+            _ => r.solve(sqp, n).objective,
+        };
     }
     total
 }
 
-fn run<M: Model + Clone>(r: Replay<M>, backend: &str) {
+fn run<M: Model + Clone>(r: Replay<M>, backend: &str, mode: SqpMode) {
     let total = match backend {
         "riccati" => {
-            let mut sqp = r.solver::<RiccatiQp>(r.riccati.clone().expect("riccati"), SqpMode::Full);
-            profile_loop(&r, &mut sqp)
+            let mut sqp = r.solver::<RiccatiQp>(r.riccati.clone().expect("riccati"), mode);
+            profile_loop(&r, &mut sqp, mode)
         }
         "clarabel" => {
-            let mut sqp =
-                r.solver::<ClarabelQp>(r.clarabel.clone().expect("clarabel"), SqpMode::Full);
-            profile_loop(&r, &mut sqp)
+            let mut sqp = r.solver::<ClarabelQp>(r.clarabel.clone().expect("clarabel"), mode);
+            profile_loop(&r, &mut sqp, mode)
         }
         other => panic!("unknown backend {other} (riccati or clarabel)"),
     };
@@ -53,22 +63,23 @@ fn run<M: Model + Clone>(r: Replay<M>, backend: &str) {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (name, backend) = match args.as_slice() {
-        [n, b] => (n.as_str(), b.as_str()),
+    let (name, backend, mode) = match args.as_slice() {
+        [n, b] => (n.as_str(), b.as_str(), SqpMode::Full),
+        [n, b, m] if m == "rti" => (n.as_str(), b.as_str(), SqpMode::RealTimeIteration),
         _ => {
-            eprintln!("usage: profile SCENARIO riccati|clarabel");
+            eprintln!("usage: profile SCENARIO riccati|clarabel [rti]");
             std::process::exit(2);
         }
     };
     match name {
-        "ch3_holonomic_n2" => run(support::holonomic_n2(), backend),
-        "ch4_reduced_n25" => run(support::acceleration_reduced_n25(), backend),
-        "ch4_robot6_n25" => run(support::acceleration_robot_n25(), backend),
-        "ch4_robot6_free_n25" => run(support::acceleration_robot_free_n25(), backend),
-        "ch5_sinusoid_n28" => run(support::path_following_sinusoid_n28(), backend),
-        "ch5_square_n35" => run(support::path_following_square_n35(), backend),
-        "ch6_newton_euler_n20" => run(support::arm_newton_euler_n20(), backend),
-        "ch6_lagrangian_n20" => run(support::arm_lagrangian_n20(), backend),
+        "ch3_holonomic_n2" => run(support::holonomic_n2(), backend, mode),
+        "ch4_reduced_n25" => run(support::acceleration_reduced_n25(), backend, mode),
+        "ch4_robot6_n25" => run(support::acceleration_robot_n25(), backend, mode),
+        "ch4_robot6_free_n25" => run(support::acceleration_robot_free_n25(), backend, mode),
+        "ch5_sinusoid_n28" => run(support::path_following_sinusoid_n28(), backend, mode),
+        "ch5_square_n35" => run(support::path_following_square_n35(), backend, mode),
+        "ch6_newton_euler_n20" => run(support::arm_newton_euler_n20(), backend, mode),
+        "ch6_lagrangian_n20" => run(support::arm_lagrangian_n20(), backend, mode),
         other => {
             eprintln!("unknown scenario {other}");
             std::process::exit(2);
