@@ -30,19 +30,21 @@ fn profile_loop<M: Model + Clone, Q: QpSolver>(
     r: &Replay<M>,
     sqp: &mut nmpc::Sqp<M, Q>,
     mode: SqpMode,
-) -> f64 {
-    let mut total = 0.0;
+) -> (f64, u64) {
+    let (mut total, mut qp_iterations) = (0.0, 0);
     for n in 0..r.len() {
-        total += match mode {
-            SqpMode::RealTimeIteration => r.rti(sqp, n).objective,
-            _ => r.solve(sqp, n).objective,
+        let sol = match mode {
+            SqpMode::RealTimeIteration => r.rti(sqp, n),
+            _ => r.solve(sqp, n),
         };
+        total += sol.objective;
+        qp_iterations += u64::from(sol.qp_iterations);
     }
-    total
+    (total, qp_iterations)
 }
 
 fn run<M: Model + Clone>(r: Replay<M>, backend: &str, mode: SqpMode) {
-    let total = match backend {
+    let (total, qp_iterations) = match backend {
         "riccati" => {
             let mut sqp = r.solver::<RiccatiQp>(r.riccati.clone().expect("riccati"), mode);
             profile_loop(&r, &mut sqp, mode)
@@ -54,10 +56,11 @@ fn run<M: Model + Clone>(r: Replay<M>, backend: &str, mode: SqpMode) {
         other => panic!("unknown backend {other} (riccati or clarabel)"),
     };
     println!(
-        "{}: {} solves, Σ V_N = {}",
+        "{}: {} solves, Σ V_N = {}, {:.2} QP iterations per solve",
         r.name,
         r.len(),
-        black_box(total)
+        black_box(total),
+        qp_iterations as f64 / r.len() as f64
     );
 }
 
