@@ -7,8 +7,9 @@
 //! callgrind_annotate --inclusive=yes callgrind.out.<pid> | head -60
 //! ```
 //!
-//! A third argument `rti` profiles one real-time iteration (preparation + feedback) per
-//! recorded state instead of a full solve.
+//! A further argument `rti` profiles one real-time iteration (preparation + feedback) per
+//! recorded state instead of a full solve; `--riccati-tol T` sets the Riccati backend's
+//! `tol_gap` and `tol_feas` to `T` (to measure what the QP tolerance costs in iterations).
 //!
 //! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
 //! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).
@@ -43,17 +44,62 @@ fn profile_loop<M: Model + Clone, Q: QpSolver>(
     (total, qp_iterations)
 }
 
-fn run<M: Model + Clone>(r: Replay<M>, backend: &str, mode: SqpMode) {
-    let (total, qp_iterations) = match backend {
+/// The command line after the scenario.
+struct Options<'a> {
+    backend: &'a str,
+    mode: SqpMode,
+    /// Overrides the Riccati backend's `tol_gap` and `tol_feas`.
+    riccati_tol: Option<f64>,
+}
+
+impl<'a> Options<'a> {
+    /// `BACKEND [rti] [--riccati-tol T]`.
+    fn parse(args: &'a [String]) -> Result<Self, String> {
+        let (backend, rest) = args.split_first().ok_or("missing backend")?;
+        if !matches!(backend.as_str(), "riccati" | "clarabel") {
+            return Err(format!("unknown backend {backend}"));
+        }
+        let mut options = Options {
+            backend,
+            mode: SqpMode::Full,
+            riccati_tol: None,
+        };
+        let mut rest = rest.iter();
+        while let Some(arg) = rest.next() {
+            match arg.as_str() {
+                "rti" => options.mode = SqpMode::RealTimeIteration,
+                "--riccati-tol" => {
+                    let t = rest.next().ok_or("--riccati-tol needs a value")?;
+                    let t: f64 = t.parse().map_err(|e| format!("--riccati-tol {t}: {e}"))?;
+                    if !(t.is_finite() && t > 0.0) {
+                        return Err(format!("--riccati-tol {t}: must be positive"));
+                    }
+                    options.riccati_tol = Some(t);
+                }
+                other => return Err(format!("unknown argument {other}")),
+            }
+        }
+        Ok(options)
+    }
+}
+
+fn run<M: Model + Clone>(r: Replay<M>, options: &Options) {
+    let mode = options.mode;
+    let (total, qp_iterations) = match options.backend {
         "riccati" => {
-            let mut sqp = r.solver::<RiccatiQp>(r.riccati.clone().expect("riccati"), mode);
+            let mut settings = r.riccati.clone().expect("riccati");
+            if let Some(t) = options.riccati_tol {
+                settings.tol_gap = t;
+                settings.tol_feas = t;
+            }
+            let mut sqp = r.solver::<RiccatiQp>(settings, mode);
             profile_loop(&r, &mut sqp, mode)
         }
         "clarabel" => {
             let mut sqp = r.solver::<ClarabelQp>(r.clarabel.clone().expect("clarabel"), mode);
             profile_loop(&r, &mut sqp, mode)
         }
-        other => panic!("unknown backend {other} (riccati or clarabel)"),
+        other => unreachable!("backend {other} passed Options::parse"),
     };
     println!(
         "{}: {} solves, Σ V_N = {}, {:.2} QP iterations per solve",
@@ -66,23 +112,26 @@ fn run<M: Model + Clone>(r: Replay<M>, backend: &str, mode: SqpMode) {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (name, backend, mode) = match args.as_slice() {
-        [n, b] => (n.as_str(), b.as_str(), SqpMode::Full),
-        [n, b, m] if m == "rti" => (n.as_str(), b.as_str(), SqpMode::RealTimeIteration),
-        _ => {
-            eprintln!("usage: profile SCENARIO riccati|clarabel [rti]");
+    let parsed = args
+        .split_first()
+        .ok_or_else(|| "missing scenario".to_string())
+        .and_then(|(name, rest)| Ok((name.as_str(), Options::parse(rest)?)));
+    let (name, options) = match parsed {
+        Ok(parsed) => parsed,
+        Err(e) => {
+            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T]");
             std::process::exit(2);
         }
     };
     match name {
-        "ch3_holonomic_n2" => run(support::holonomic_n2(), backend, mode),
-        "ch4_reduced_n25" => run(support::acceleration_reduced_n25(), backend, mode),
-        "ch4_robot6_n25" => run(support::acceleration_robot_n25(), backend, mode),
-        "ch4_robot6_free_n25" => run(support::acceleration_robot_free_n25(), backend, mode),
-        "ch5_sinusoid_n28" => run(support::path_following_sinusoid_n28(), backend, mode),
-        "ch5_square_n35" => run(support::path_following_square_n35(), backend, mode),
-        "ch6_newton_euler_n20" => run(support::arm_newton_euler_n20(), backend, mode),
-        "ch6_lagrangian_n20" => run(support::arm_lagrangian_n20(), backend, mode),
+        "ch3_holonomic_n2" => run(support::holonomic_n2(), &options),
+        "ch4_reduced_n25" => run(support::acceleration_reduced_n25(), &options),
+        "ch4_robot6_n25" => run(support::acceleration_robot_n25(), &options),
+        "ch4_robot6_free_n25" => run(support::acceleration_robot_free_n25(), &options),
+        "ch5_sinusoid_n28" => run(support::path_following_sinusoid_n28(), &options),
+        "ch5_square_n35" => run(support::path_following_square_n35(), &options),
+        "ch6_newton_euler_n20" => run(support::arm_newton_euler_n20(), &options),
+        "ch6_lagrangian_n20" => run(support::arm_lagrangian_n20(), &options),
         other => {
             eprintln!("unknown scenario {other}");
             std::process::exit(2);
