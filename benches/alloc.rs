@@ -124,7 +124,7 @@ fn row<M: Model + Clone, Q: QpSolver>(r: &Replay<M>, label: &str, qp: Q::Setting
         r.solve(&mut sqp, k);
     }
     let previous = sqp.last_solution().expect("solved");
-    let owned = first_qp(
+    let owned = first_qp::<M, Q>(
         &r.ocp_at(m + 1),
         &r.settings,
         &previous,

@@ -96,7 +96,7 @@ pub fn backend<M: Model + Clone, Q: QpSolver>(
     let previous = sqp.last_solution().expect("solved");
     let ocp = r.ocp_at(m + 1);
     let x_hat = &r.states[(m + 1).min(r.len() - 1)];
-    let owned = first_qp(&ocp, &r.settings, &previous, x_hat);
+    let owned = first_qp::<M, Q>(&ocp, &r.settings, &previous, x_hat);
     let mut backend = Q::new(&owned.structure, &owned.data(), &qp).expect("QP set-up");
     let mut out = owned.solution();
     let status = backend.solve(None, &mut out);

@@ -8,23 +8,26 @@
 //! `nmpc::qp` for the problem):
 //!
 //! ```text
-//! H_k = ∇²(ℓ_k − λ_{k+1}ᵀ f_k + ν_kᵀ g_k), convexified per component of its pattern,
+//! H_k = ∇²(ℓ_k − λ_{k+1}ᵀ f_k + ν_kᵀ g_k), fixed variables decoupled, convexified per
+//!       component of its pattern unless the backend takes the reduced-Hessian test and
+//!       the QP passes it (`nmpc::sqp::ReducedHessian`),
 //! g = ∇ℓ, [A_k | B_k] = ∂f_k/∂(x, u), r_0 = 0, r_{k+1} = f_k − x_{k+1},
 //! bounds and constraint bounds relative to the iterate.
 //! ```
 //!
 //! This module rebuilds that QP from the public API (model kernels, `linalg`, the
-//! components of `nmpc::sqp::Components`), following the solver's conventions; it differs
+//! components of `nmpc::sqp::Components`, the reduced-Hessian test), following the solver's
+//! conventions; it differs
 //! from the solver's own QP only where the solver sanitises multipliers of absent bound
 //! sides (which do not enter the QP).
 
 use nmpc::layout::OcpDims;
 use nmpc::linalg::{is_positive_definite, reconstruct, symmetric_eigen};
 use nmpc::qp::{QpData, QpSolution, QpStructure};
-use nmpc::sqp::Components;
+use nmpc::sqp::{Components, ReducedHessian};
 use nmpc::{
-    HessianApproximation, Model, Ocp, Regularization, Solution, SqpSettings, StageDerivatives,
-    TerminalDerivatives,
+    HessianApproximation, Model, Ocp, QpSolver, Regularization, Solution, SqpSettings,
+    StageDerivatives, TerminalDerivatives,
 };
 
 /// Owned values of one QP (see [`QpData`] for the meaning of each field).
@@ -124,8 +127,9 @@ fn relative(bound: &[f64], value: &[f64]) -> Vec<f64> {
 }
 
 /// The first QP of the solve from `x_hat` that follows `previous` (the solution of the
-/// previous solve) on `ocp` (with the parameters of the new solve), see the module docs.
-pub fn first_qp<M: Model>(
+/// previous solve) on `ocp` (with the parameters of the new solve), as the solver builds
+/// it for backend `Q`; see the module docs.
+pub fn first_qp<M: Model, Q: QpSolver>(
     ocp: &Ocp<M>,
     settings: &SqpSettings,
     previous: &Solution<'_>,
@@ -234,22 +238,49 @@ pub fn first_qp<M: Model>(
         },
     );
 
+    // Variables fixed by equal bounds lose their couplings (diagonal |H_ii|).
+    let fixed = |i: usize| lower[i] == upper[i];
+    for k in 0..=n {
+        let (block, m) = if k < n {
+            (&mut hessian[OcpDims::block(k, nz * nz)], nz)
+        } else {
+            (&mut hessian[n * nz * nz..], nx)
+        };
+        for i in (0..m).filter(|&i| fixed(k * nz + i)) {
+            for j in (0..m).filter(|&j| j != i) {
+                block[i + j * m] = 0.0;
+                block[j + i * m] = 0.0;
+            }
+            block[i + i * m] = block[i + i * m].abs();
+        }
+    }
+    let keep_exact = settings.regularization != Regularization::None
+        && settings.reduced_hessian_test
+        && !Q::CONVEX_BLOCKS_REQUIRED
+        && ReducedHessian::new(&d).is_positive_definite(
+            &hessian,
+            &dynamics_jacobian,
+            fixed,
+            settings.min_eigenvalue,
+        );
     let stage_components = Components::of(&M::LAGRANGIAN_HESSIAN_SPARSITY, nz);
     let terminal_components = Components::of(&M::TERMINAL_LAGRANGIAN_HESSIAN_SPARSITY, nx);
-    for k in 0..n {
+    if !keep_exact {
+        for k in 0..n {
+            convexify(
+                &mut hessian[OcpDims::block(k, nz * nz)],
+                nz,
+                &stage_components,
+                settings,
+            );
+        }
         convexify(
-            &mut hessian[OcpDims::block(k, nz * nz)],
-            nz,
-            &stage_components,
+            &mut hessian[n * nz * nz..],
+            nx,
+            &terminal_components,
             settings,
         );
     }
-    convexify(
-        &mut hessian[n * nz * nz..],
-        nx,
-        &terminal_components,
-        settings,
-    );
 
     let mut residual = vec![0.0; d.n_equalities()];
     for k in 0..n {

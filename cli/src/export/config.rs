@@ -31,6 +31,7 @@
 //! hessian = "exact"      # or "cost-only"
 //! regularization = "mirror"   # "clip", "none"
 //! min_eigenvalue = 1e-8
+//! reduced_hessian_test = true   # keep the exact Hessian where the QP is convex as it is
 //! globalization = "merit-line-search"   # or "full-step"
 //! armijo = 1e-4
 //! backtrack = 0.5
@@ -128,6 +129,7 @@ pub struct SolverConfig {
     pub hessian: Option<String>,
     pub regularization: Option<String>,
     pub min_eigenvalue: Option<f64>,
+    pub reduced_hessian_test: Option<bool>,
     pub globalization: Option<String>,
     pub armijo: Option<f64>,
     pub backtrack: Option<f64>,
@@ -358,6 +360,7 @@ fn solver_settings(s: &SolverConfig) -> Result<SqpSettings, ConfigError> {
             d.regularization,
         )?,
         min_eigenvalue: s.min_eigenvalue.unwrap_or(d.min_eigenvalue),
+        reduced_hessian_test: s.reduced_hessian_test.unwrap_or(d.reduced_hessian_test),
         globalization: choice(
             "globalization",
             &s.globalization,

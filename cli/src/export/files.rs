@@ -132,6 +132,7 @@ fn settings_expr(c: &Resolved) -> String {
                 hessian: HessianApproximation::{hessian:?},
                 regularization: Regularization::{reg:?},
                 min_eigenvalue: {me},
+                reduced_hessian_test: {rht},
                 globalization: Globalization::{glob:?},
                 armijo: {armijo},
                 backtrack: {backtrack},
@@ -147,6 +148,7 @@ fn settings_expr(c: &Resolved) -> String {
         hessian = s.hessian,
         reg = s.regularization,
         me = rust_f64(s.min_eigenvalue),
+        rht = s.reduced_hessian_test,
         glob = s.globalization,
         armijo = rust_f64(s.armijo),
         backtrack = rust_f64(s.backtrack),
@@ -651,6 +653,7 @@ tol_complementarity = {tc:?}
 hessian = "{hessian}"
 regularization = "{reg}"
 min_eigenvalue = {me:?}
+reduced_hessian_test = {rht}
 globalization = "{glob}"
 armijo = {armijo:?}
 backtrack = {backtrack:?}
@@ -686,6 +689,7 @@ steps = {steps}
         hessian = kebab(format!("{:?}", s.hessian)),
         reg = kebab(format!("{:?}", s.regularization)),
         me = s.min_eigenvalue,
+        rht = s.reduced_hessian_test,
         glob = kebab(format!("{:?}", s.globalization)),
         armijo = s.armijo,
         backtrack = s.backtrack,

@@ -186,6 +186,13 @@ pub trait QpSolver: Sized {
     /// Backend settings.
     type Settings: Clone + Default + std::fmt::Debug;
 
+    /// Whether the backend needs every Hessian block positive semidefinite (a general
+    /// convex solver), or solves any QP whose reduced Hessian on the set of its dynamics is
+    /// positive definite (a Riccati recursion, which factorises only the reduced control
+    /// blocks). In the latter case the SQP skips the convexification wherever the QP is
+    /// convex as it stands (see [`crate::SqpSettings::reduced_hessian_test`]).
+    const CONVEX_BLOCKS_REQUIRED: bool = true;
+
     /// Builds the backend for `structure`; `initial` is a representative set of values
     /// (backends may use it for scaling).
     fn new(

@@ -35,12 +35,14 @@ mod evaluation;
 mod iterate;
 mod kkt;
 mod line_search;
+mod reduced_hessian;
 mod settings;
 
 use std::fmt;
 use std::time::Instant;
 
 pub use self::convexify::Components;
+pub use self::reduced_hessian::ReducedHessian;
 pub use self::settings::{
     Globalization, HessianApproximation, Regularization, SettingsError, SqpMode, SqpSettings,
     WarmStart,
@@ -283,6 +285,7 @@ pub struct Sqp<M: Model, Q: QpSolver = DefaultQp> {
     qp_buffers: QpBuffers,
     stage_convexifier: BlockConvexifier,
     terminal_convexifier: BlockConvexifier,
+    reduced_hessian: ReducedHessian,
     it: Iterate,
     lin: Linearization,
     trial: Trial,
@@ -429,6 +432,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
                 &bounds,
                 &mut stage_convexifier,
                 &mut terminal_convexifier,
+                None,
                 &settings,
             );
         }
@@ -453,6 +457,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_buffers,
             stage_convexifier,
             terminal_convexifier,
+            reduced_hessian: ReducedHessian::new(&d),
             it,
             lin,
             trial: Trial {
@@ -643,12 +648,15 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
     /// Convexifies the Hessian, fills the QP data at the iterate and loads it.
     /// With `with_x0`, `r_0 = x̂ − x_0`; without (preparation), `r_0 = 0`.
     fn load_qp(&mut self, with_x0: bool) -> Result<(), QpError> {
+        let test = (self.settings.reduced_hessian_test && !Q::CONVEX_BLOCKS_REQUIRED)
+            .then_some(&mut self.reduced_hessian);
         convexify(
             &self.dims,
             &mut self.lin,
             &self.bounds,
             &mut self.stage_convexifier,
             &mut self.terminal_convexifier,
+            test,
             &self.settings,
         );
         let x0 = with_x0.then_some(&self.x0[..]);
@@ -914,7 +922,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
     }
 }
 
-/// Convexifies every Hessian block of `lin` in place.
+/// Convexifies every Hessian block of `lin` in place, unless `reduced` is given and finds
+/// the QP convex as it stands (see [`reduced_hessian`]).
 ///
 /// A variable fixed by equal bounds (`lower = upper`) has its QP step `Δw_i = lower − w_i`
 /// fixed, so its row and column of the block never shape the other variables' steps; they
@@ -932,18 +941,46 @@ fn convexify(
     bounds: &Bounds,
     stage: &mut BlockConvexifier,
     terminal: &mut BlockConvexifier,
+    reduced: Option<&mut ReducedHessian>,
     s: &SqpSettings,
 ) {
     let nz = d.nz();
     let nz2 = nz * nz;
     for k in 0..d.horizon {
-        let block = &mut lin.hessian[OcpDims::block(k, nz2)];
-        decouple_fixed(block, nz, bounds, k * nz);
-        stage.apply(block, s.regularization, s.min_eigenvalue);
+        decouple_fixed(&mut lin.hessian[OcpDims::block(k, nz2)], nz, bounds, k * nz);
     }
-    let block = &mut lin.hessian[d.horizon * nz2..];
-    decouple_fixed(block, d.nx, bounds, d.horizon * nz);
-    terminal.apply(block, s.regularization, s.min_eigenvalue);
+    decouple_fixed(
+        &mut lin.hessian[d.horizon * nz2..],
+        d.nx,
+        bounds,
+        d.horizon * nz,
+    );
+    if s.regularization == Regularization::None {
+        return;
+    }
+    if let Some(test) = reduced {
+        let fixed = |i: usize| bounds.lower[i] == bounds.upper[i];
+        if test.is_positive_definite(
+            &lin.hessian,
+            &lin.dynamics_jacobian,
+            fixed,
+            s.min_eigenvalue,
+        ) {
+            return;
+        }
+    }
+    for k in 0..d.horizon {
+        stage.apply(
+            &mut lin.hessian[OcpDims::block(k, nz2)],
+            s.regularization,
+            s.min_eigenvalue,
+        );
+    }
+    terminal.apply(
+        &mut lin.hessian[d.horizon * nz2..],
+        s.regularization,
+        s.min_eigenvalue,
+    );
 }
 
 /// Zeroes the off-diagonal entries of the rows and columns of the `n × n` column-major

@@ -88,6 +88,13 @@ pub struct SqpSettings {
     pub regularization: Regularization,
     /// Smallest eigenvalue a regularised Hessian component receives.
     pub min_eigenvalue: f64,
+    /// Leave the Hessian unmodified when the QP is convex on the set of its dynamics (its
+    /// reduced Hessian is positive definite, with Cholesky pivots above `min_eigenvalue`)
+    /// and the backend solves such QPs ([`crate::QpSolver::CONVEX_BLOCKS_REQUIRED`] is
+    /// `false`); `regularization` then applies only to the iterates where the test fails.
+    /// Keeps the exact Hessian, and Newton's quadratic convergence, wherever that is
+    /// possible.
+    pub reduced_hessian_test: bool,
     /// Step acceptance rule.
     pub globalization: Globalization,
     /// Armijo sufficient-decrease constant `η ∈ (0, ½)`.
@@ -115,6 +122,7 @@ impl Default for SqpSettings {
             hessian: HessianApproximation::Exact,
             regularization: Regularization::Mirror,
             min_eigenvalue: 1e-8,
+            reduced_hessian_test: true,
             globalization: Globalization::MeritLineSearch,
             armijo: 1e-4,
             backtrack: 0.5,

@@ -24,7 +24,9 @@
 //!
 //! # Limits
 //! The QP must have a positive definite `M_uu = R̄` at every stage (true when each control
-//! is penalised or bounded); otherwise the solve reports [`QpStatus::Failed`].
+//! is penalised or bounded, and whenever the reduced Hessian is positive definite: the
+//! Hessian blocks themselves may be indefinite); otherwise the solve reports
+//! [`QpStatus::Failed`].
 //! Infeasibility is detected from diverging multipliers that approach a Farkas certificate
 //! (`Eᵀπ + Σ a (Σσλ + η) ≈ 0`, `rᵀπ + bᵀλ + eᵀη < 0`), a heuristic rather than clarabel's
 //! homogeneous embedding. Bounds count as equal only when they are equal as numbers.
@@ -451,6 +453,11 @@ fn dynamics_residuals<S: Shape>(qp: &mut RiccatiQp) {
 
 impl QpSolver for RiccatiQp {
     type Settings = RiccatiSettings;
+
+    /// Only the `M_uu` blocks of the recursion are factorised; the rows add positive
+    /// semidefinite weights to them, so a QP with a positive definite reduced Hessian
+    /// never fails here, whatever the inertia of its blocks.
+    const CONVEX_BLOCKS_REQUIRED: bool = false;
 
     fn new(
         s: &QpStructure,

@@ -1,0 +1,307 @@
+//! Whether the QP is convex as it stands: the test of its reduced Hessian.
+//!
+//! The QP of an SQP iteration (see [`crate::qp`]) restricts `Δw` to the affine set of its
+//! dynamics, `Δx_0 = r_0`, `Δx_{k+1} = A_k Δx_k + B_k Δu_k + r_{k+1}`, on which the states
+//! are functions of the controls. Its objective is strictly convex there exactly when the
+//! *reduced Hessian* (the Hessian of the objective as a function of `Δu_0, …, Δu_{N−1}`)
+//! is positive definite, which the Riccati recursion of dynamic programming decides
+//! without forming it:
+//!
+//! ```text
+//! P_N = H_N,   M_k = H_k + J_kᵀ P_{k+1} J_k,   J_k = [A_k | B_k],
+//! M_uu,k ≻ 0 for every k,   P_k = M_xx,k − M_xu,k M_uu,k⁻¹ M_ux,k
+//! ```
+//!
+//! (the reduced Hessian is positive definite if and only if every `M_uu,k` is, the
+//! cost-to-go `½ΔxᵀP_kΔx` of stage `k` being the minimum over the later controls; the
+//! blocks `H_k`, `P_k` themselves may be indefinite). Bounds, path and terminal
+//! constraints only shrink the feasible set further, so the QP is then convex on it, and
+//! a backend that factorises only the `M_uu,k` (plus positive semidefinite barrier or
+//! penalty weights, like [`crate::RiccatiQp`]) solves it as it is. The SQP then keeps the
+//! exact Hessian instead of convexifying its blocks: that is Newton's method on the KKT
+//! conditions (locally quadratic convergence), and it saves the eigen-decompositions.
+//!
+//! A control fixed by equal bounds is not a degree of freedom: its row and column of
+//! `M_k` are left out of the test. A state fixed by equal bounds is kept free, which can
+//! only make the test stricter.
+
+use crate::layout::OcpDims;
+
+/// Scratch space of the test, sized at set-up; [`ReducedHessian::is_positive_definite`]
+/// does not allocate.
+#[derive(Clone, Debug)]
+pub struct ReducedHessian {
+    d: OcpDims,
+    /// `P_{k+1}`, then `P_k` (`NX × NX`).
+    p: Vec<f64>,
+    /// `P_{k+1} J_k` (`NX × NZ`).
+    pj: Vec<f64>,
+    /// `M_k` (`NZ × NZ`), factorised in place.
+    m: Vec<f64>,
+}
+
+impl ReducedHessian {
+    /// Scratch space for problems of dimensions `d`.
+    pub fn new(d: &OcpDims) -> Self {
+        let (nx, nz) = (d.nx, d.nz());
+        Self {
+            d: *d,
+            p: vec![0.0; nx * nx],
+            pj: vec![0.0; nx * nz],
+            m: vec![0.0; nz * nz],
+        }
+    }
+
+    /// Whether the reduced Hessian of the QP with the full-storage, column-major Hessian
+    /// blocks `hessian` (`N` blocks `NZ × NZ`, then `NX × NX`) and dynamics Jacobians
+    /// `jacobian` (`N` blocks `NX × NZ`) is positive definite, with every Cholesky pivot
+    /// `d_j` of every `M_uu,k` above `max(floor, 10⁻⁸·(M_uu,k)_jj)`. `fixed(i)` says
+    /// whether variable `w_i` (stage `k`'s control `j` is `w_{k·NZ+NX+j}`) is fixed.
+    /// Non-finite data fails the test.
+    pub fn is_positive_definite(
+        &mut self,
+        hessian: &[f64],
+        jacobian: &[f64],
+        fixed: impl Fn(usize) -> bool,
+        floor: f64,
+    ) -> bool {
+        let d = self.d;
+        let (n, nx, nz) = (d.horizon, d.nx, d.nz());
+        let (p, pj, m) = (&mut self.p, &mut self.pj, &mut self.m);
+        p.copy_from_slice(&hessian[n * nz * nz..n * nz * nz + nx * nx]);
+        for k in (0..n).rev() {
+            let j = &jacobian[OcpDims::block(k, nx * nz)];
+            let h = &hessian[OcpDims::block(k, nz * nz)];
+            // P J, then M = H + Jᵀ (P J), lower triangle.
+            for c in 0..nz {
+                let out = &mut pj[c * nx..(c + 1) * nx];
+                out.fill(0.0);
+                for (i, &jic) in j[c * nx..(c + 1) * nx].iter().enumerate() {
+                    if jic != 0.0 {
+                        for (o, &pv) in out.iter_mut().zip(&p[i * nx..(i + 1) * nx]) {
+                            *o += pv * jic;
+                        }
+                    }
+                }
+            }
+            for c in 0..nz {
+                let pjc = &pj[c * nx..(c + 1) * nx];
+                for r in c..nz {
+                    let jr = &j[r * nx..(r + 1) * nx];
+                    m[r + c * nz] =
+                        h[r + c * nz] + jr.iter().zip(pjc).map(|(a, b)| a * b).sum::<f64>();
+                }
+            }
+            // A fixed control: its row and column leave the test (unit pivot, no coupling).
+            for i in nx..nz {
+                if fixed(k * nz + i) {
+                    for c in 0..=i {
+                        m[i + c * nz] = 0.0;
+                    }
+                    for r in i..nz {
+                        m[r + i * nz] = 0.0;
+                    }
+                    m[i + i * nz] = 1.0;
+                }
+            }
+            // Cholesky of M_uu (lower, in place), every pivot tested.
+            for c in nx..nz {
+                let mut pivot = m[c + c * nz];
+                let threshold = floor.max(1e-8 * pivot);
+                for t in nx..c {
+                    pivot -= m[c + t * nz] * m[c + t * nz];
+                }
+                if pivot.is_nan() || pivot <= threshold {
+                    return false;
+                }
+                let l = pivot.sqrt();
+                m[c + c * nz] = l;
+                for r in c + 1..nz {
+                    let mut v = m[r + c * nz];
+                    for t in nx..c {
+                        v -= m[r + t * nz] * m[c + t * nz];
+                    }
+                    m[r + c * nz] = v / l;
+                }
+            }
+            // Y = L⁻¹ M_ux (in the state columns' control rows), P = M_xx − YᵀY.
+            for c in 0..nx {
+                for r in nx..nz {
+                    let mut v = m[r + c * nz];
+                    for t in nx..r {
+                        v -= m[r + t * nz] * m[t + c * nz];
+                    }
+                    m[r + c * nz] = v / m[r + r * nz];
+                }
+            }
+            for c in 0..nx {
+                for r in c..nx {
+                    let y = (nx..nz).map(|t| m[t + r * nz] * m[t + c * nz]).sum::<f64>();
+                    let v = m[r + c * nz] - y;
+                    p[r + c * nx] = v;
+                    p[c + r * nx] = v;
+                }
+            }
+        }
+        // Only the `M_uu` are tested; a NaN in `P_0` would otherwise pass.
+        p.iter().all(|v| v.is_finite())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::symmetric_eigen;
+
+    /// A small deterministic generator (xorshift), values in `[-1, 1)`.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    fn dims(horizon: usize, nx: usize, nu: usize) -> OcpDims {
+        OcpDims {
+            horizon,
+            nx,
+            nu,
+            np: 0,
+            ng: 0,
+            ngt: 0,
+        }
+    }
+
+    /// Random symmetric blocks with the diagonal shifted by `shift` and random Jacobians.
+    fn problem(d: &OcpDims, rng: &mut Rng, shift: f64) -> (Vec<f64>, Vec<f64>) {
+        let (n, nx, nz) = (d.horizon, d.nx, d.nz());
+        let mut hessian = vec![0.0; n * nz * nz + nx * nx];
+        for k in 0..=n {
+            let (start, m) = if k < n {
+                (k * nz * nz, nz)
+            } else {
+                (n * nz * nz, nx)
+            };
+            for c in 0..m {
+                for r in 0..=c {
+                    let v = rng.next() + if r == c { shift } else { 0.0 };
+                    hessian[start + r + c * m] = v;
+                    hessian[start + c + r * m] = v;
+                }
+            }
+        }
+        let jacobian = (0..n * nx * nz).map(|_| rng.next()).collect();
+        (hessian, jacobian)
+    }
+
+    /// The oracle: the reduced Hessian `Zᵀ H Z` formed explicitly, with `Z` the map from
+    /// the free controls to all variables (`Δx_0 = 0`, `Δx_{k+1} = J_k Δz_k`), and its
+    /// smallest eigenvalue.
+    fn smallest_reduced_eigenvalue(
+        d: &OcpDims,
+        hessian: &[f64],
+        jacobian: &[f64],
+        fixed: &[usize],
+    ) -> f64 {
+        let (n, nx, nu, nz) = (d.horizon, d.nx, d.nu, d.nz());
+        let nw = n * nz + nx;
+        let free: Vec<usize> = (0..n * nu)
+            .filter(|&c| !fixed.contains(&((c / nu) * nz + nx + c % nu)))
+            .collect();
+        let nf = free.len();
+        // Column `c` of Z: the trajectory of a unit step in free control `free[c]`.
+        let mut z = vec![0.0; nw * nf];
+        for (col, &c) in free.iter().enumerate() {
+            let w = &mut z[col * nw..(col + 1) * nw];
+            let (ks, j) = (c / nu, c % nu);
+            w[ks * nz + nx + j] = 1.0;
+            for k in ks..n {
+                let jk = &jacobian[k * nx * nz..(k + 1) * nx * nz];
+                let next: Vec<f64> = (0..nx)
+                    .map(|r| (0..nz).map(|cc| jk[r + cc * nx] * w[k * nz + cc]).sum())
+                    .collect();
+                let start = (k + 1) * nz;
+                w[start..start + nx].copy_from_slice(&next);
+            }
+        }
+        let entry = |r: usize, c: usize| -> f64 {
+            let (kr, kc) = (r / nz, c / nz);
+            if kr != kc {
+                return 0.0;
+            }
+            let m = if kr < n { nz } else { nx };
+            hessian[kr * nz * nz + (r % nz) + (c % nz) * m]
+        };
+        let mut reduced = vec![0.0; nf * nf];
+        for a in 0..nf {
+            for b in 0..nf {
+                let (za, zb) = (&z[a * nw..(a + 1) * nw], &z[b * nw..(b + 1) * nw]);
+                let mut s = 0.0;
+                for (r, &zr) in za.iter().enumerate().filter(|(_, &v)| v != 0.0) {
+                    for (c, &zc) in zb.iter().enumerate() {
+                        s += zr * entry(r, c) * zc;
+                    }
+                }
+                reduced[a + b * nf] = s;
+            }
+        }
+        let (mut v, mut l, mut work) = (vec![0.0; nf * nf], vec![0.0; nf], vec![0.0; nf]);
+        assert!(symmetric_eigen(&reduced, nf, &mut v, &mut l, &mut work));
+        l.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn agrees_with_the_eigenvalues_of_the_explicit_reduced_hessian() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let (mut definite, mut indefinite) = (0, 0);
+        for trial in 0..400 {
+            let d = dims(1 + trial % 4, 1 + trial % 3, 1 + (trial / 3) % 3);
+            // Shifts around zero: indefinite blocks, about half with a definite reduction.
+            let shift = 0.5 + 3.0 * rng.next();
+            let (hessian, jacobian) = problem(&d, &mut rng, shift);
+            let fixed: Vec<usize> = if trial % 5 == 0 {
+                vec![d.nx] // the first control of stage 0
+            } else {
+                vec![]
+            };
+            let lambda = smallest_reduced_eigenvalue(&d, &hessian, &jacobian, &fixed);
+            let mut test = ReducedHessian::new(&d);
+            let pd = test.is_positive_definite(&hessian, &jacobian, |i| fixed.contains(&i), 0.0);
+            // Away from the boundary the test must agree with the oracle exactly.
+            if lambda > 1e-6 {
+                assert!(pd, "trial {trial}: λ_min = {lambda} but the test failed");
+                definite += 1;
+            } else if lambda < -1e-9 {
+                assert!(!pd, "trial {trial}: λ_min = {lambda} but the test passed");
+                indefinite += 1;
+            }
+        }
+        // Both outcomes were exercised, with some blocks indefinite among the definite.
+        assert!(
+            definite > 50 && indefinite > 50,
+            "{definite} / {indefinite}"
+        );
+    }
+
+    #[test]
+    fn indefinite_blocks_can_have_a_definite_reduction() {
+        // x⁺ = u, ℓ_0 = −x² + 2u², terminal 1·x²: H_0 indefinite, reduced Hessian in u_0 is
+        // 2 + 1 = 3 (x_0 is fixed), and with u_0 alone 3 > 0.
+        let d = dims(1, 1, 1);
+        let hessian = [-2.0, 0.0, 0.0, 4.0, 2.0];
+        let jacobian = [0.0, 1.0];
+        let mut test = ReducedHessian::new(&d);
+        assert!(test.is_positive_definite(&hessian, &jacobian, |_| false, 1e-8));
+        // Terminal −5x²: reduced 4 − 10 < 0.
+        let hessian = [-2.0, 0.0, 0.0, 4.0, -10.0];
+        assert!(!test.is_positive_definite(&hessian, &jacobian, |_| false, 1e-8));
+        // With u_0 fixed nothing is free: trivially definite.
+        assert!(test.is_positive_definite(&hessian, &jacobian, |i| i == 1, 1e-8));
+        // NaN fails.
+        let hessian = [-2.0, 0.0, 0.0, f64::NAN, 2.0];
+        assert!(!test.is_positive_definite(&hessian, &jacobian, |_| false, 1e-8));
+    }
+}
