@@ -457,7 +457,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_buffers,
             stage_convexifier,
             terminal_convexifier,
-            reduced_hessian: ReducedHessian::new(&d),
+            reduced_hessian: ReducedHessian::for_model::<M>(&d),
             it,
             lin,
             trial: Trial {

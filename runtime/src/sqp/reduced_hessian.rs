@@ -26,29 +26,39 @@
 //! only make the test stricter.
 
 use crate::layout::OcpDims;
+use crate::model::Model;
+use crate::qp::riccati::recursion::{Pivots, Recursion};
+use crate::qp::riccati::shape::{Dynamic, Fixed, Shape};
 
-/// Scratch space of the test, sized at set-up; [`ReducedHessian::is_positive_definite`]
-/// does not allocate.
+/// The test's storage, sized at set-up: the factorisation is the Riccati backend's own
+/// recursion (`qp::riccati::recursion`) with strict pivots, so the test costs one of
+/// that backend's factorisations; [`ReducedHessian::is_positive_definite`] does not
+/// allocate.
 #[derive(Clone, Debug)]
 pub struct ReducedHessian {
     d: OcpDims,
-    /// `P_{k+1}`, then `P_k` (`NX × NX`).
-    p: Vec<f64>,
-    /// `P_{k+1} J_k` (`NX × NZ`).
-    pj: Vec<f64>,
-    /// `M_k` (`NZ × NZ`), factorised in place.
-    m: Vec<f64>,
+    recursion: Recursion,
+    /// The dynamics Jacobians with the columns of fixed controls zeroed.
+    jacobian: Vec<f64>,
 }
 
 impl ReducedHessian {
-    /// Scratch space for problems of dimensions `d`.
+    /// Storage for problems of dimensions `d`.
     pub fn new(d: &OcpDims) -> Self {
-        let (nx, nz) = (d.nx, d.nz());
+        Self::with_shape::<Dynamic>(d)
+    }
+
+    /// Storage for the problems of model `M` over `d.horizon` stages, with the recursion's
+    /// kernels specialised for `M`'s dimensions.
+    pub fn for_model<M: Model>(d: &OcpDims) -> Self {
+        Self::with_shape::<Fixed<M>>(d)
+    }
+
+    fn with_shape<S: Shape>(d: &OcpDims) -> Self {
         Self {
             d: *d,
-            p: vec![0.0; nx * nx],
-            pj: vec![0.0; nx * nz],
-            m: vec![0.0; nz * nz],
+            recursion: Recursion::new::<S>(d),
+            jacobian: vec![0.0; d.horizon * d.nx * d.nz()],
         }
     }
 
@@ -67,84 +77,27 @@ impl ReducedHessian {
     ) -> bool {
         let d = self.d;
         let (n, nx, nz) = (d.horizon, d.nx, d.nz());
-        let (p, pj, m) = (&mut self.p, &mut self.pj, &mut self.m);
-        p.copy_from_slice(&hessian[n * nz * nz..n * nz * nz + nx * nx]);
-        for k in (0..n).rev() {
-            let j = &jacobian[OcpDims::block(k, nx * nz)];
-            let h = &hessian[OcpDims::block(k, nz * nz)];
-            // P J, then M = H + Jᵀ (P J), lower triangle.
-            for c in 0..nz {
-                let out = &mut pj[c * nx..(c + 1) * nx];
-                out.fill(0.0);
-                for (i, &jic) in j[c * nx..(c + 1) * nx].iter().enumerate() {
-                    if jic != 0.0 {
-                        for (o, &pv) in out.iter_mut().zip(&p[i * nx..(i + 1) * nx]) {
-                            *o += pv * jic;
-                        }
-                    }
-                }
+        self.jacobian.copy_from_slice(&jacobian[..n * nx * nz]);
+        for k in 0..=n {
+            let m = if k < n { nz } else { nx };
+            let block = self.recursion.block_mut(k);
+            block.copy_from_slice(&hessian[k * nz * nz..k * nz * nz + m * m]);
+            if k == n {
+                break;
             }
-            for c in 0..nz {
-                let pjc = &pj[c * nx..(c + 1) * nx];
-                for r in c..nz {
-                    let jr = &j[r * nx..(r + 1) * nx];
-                    m[r + c * nz] =
-                        h[r + c * nz] + jr.iter().zip(pjc).map(|(a, b)| a * b).sum::<f64>();
+            // A fixed control leaves the test: no coupling (its column of `B_k` and its
+            // row and column of `H_k` zeroed), unit curvature.
+            for i in (nx..nz).filter(|&i| fixed(k * nz + i)) {
+                for j in 0..nz {
+                    block[i + j * nz] = 0.0;
+                    block[j + i * nz] = 0.0;
                 }
-            }
-            // A fixed control: its row and column leave the test (unit pivot, no coupling).
-            for i in nx..nz {
-                if fixed(k * nz + i) {
-                    for c in 0..=i {
-                        m[i + c * nz] = 0.0;
-                    }
-                    for r in i..nz {
-                        m[r + i * nz] = 0.0;
-                    }
-                    m[i + i * nz] = 1.0;
-                }
-            }
-            // Cholesky of M_uu (lower, in place), every pivot tested.
-            for c in nx..nz {
-                let mut pivot = m[c + c * nz];
-                let threshold = floor.max(1e-8 * pivot);
-                for t in nx..c {
-                    pivot -= m[c + t * nz] * m[c + t * nz];
-                }
-                if pivot.is_nan() || pivot <= threshold {
-                    return false;
-                }
-                let l = pivot.sqrt();
-                m[c + c * nz] = l;
-                for r in c + 1..nz {
-                    let mut v = m[r + c * nz];
-                    for t in nx..c {
-                        v -= m[r + t * nz] * m[c + t * nz];
-                    }
-                    m[r + c * nz] = v / l;
-                }
-            }
-            // Y = L⁻¹ M_ux (in the state columns' control rows), P = M_xx − YᵀY.
-            for c in 0..nx {
-                for r in nx..nz {
-                    let mut v = m[r + c * nz];
-                    for t in nx..r {
-                        v -= m[r + t * nz] * m[t + c * nz];
-                    }
-                    m[r + c * nz] = v / m[r + r * nz];
-                }
-            }
-            for c in 0..nx {
-                for r in c..nx {
-                    let y = (nx..nz).map(|t| m[t + r * nz] * m[t + c * nz]).sum::<f64>();
-                    let v = m[r + c * nz] - y;
-                    p[r + c * nx] = v;
-                    p[c + r * nx] = v;
-                }
+                block[i + i * nz] = 1.0;
+                self.jacobian[k * nx * nz + i * nx..k * nx * nz + (i + 1) * nx].fill(0.0);
             }
         }
-        // Only the `M_uu` are tested; a NaN in `P_0` would otherwise pass.
-        p.iter().all(|v| v.is_finite())
+        self.recursion
+            .factor(&self.jacobian, Pivots::Require(floor))
     }
 }
 

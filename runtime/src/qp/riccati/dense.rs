@@ -139,25 +139,39 @@ impl Lower<'_> {
 /// a block that is indefinite by more than this fraction is rejected).
 const NEGATIVE_PIVOT: f64 = 1e-8;
 
+/// The smallest pivot [`Pivots::Require`] accepts, relative to its diagonal entry: the
+/// Schur complement must keep more than rounding of it.
+const REQUIRED_MARGIN: f64 = 1e-8;
+
+/// What [`cholesky`] does with a small pivot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pivots {
+    /// Raise a pivot below `floor · (1 + A_jj)` to that floor (rounding in the Schur
+    /// complements of a block with very large entries, as the interior-point weights
+    /// produce near a solution): the factor is then that of a slightly perturbed matrix,
+    /// which is harmless because the interior-point method evaluates its residuals
+    /// exactly. Fails for a non-positive diagonal entry (an unpenalised and unconstrained
+    /// control) and for a pivot more negative than rounding explains (an indefinite block).
+    Regularize(f64),
+    /// Fail unless every pivot exceeds `max(floor, 10⁻⁸ · A_jj)`: a test of positive
+    /// definiteness with a margin (see `sqp::reduced_hessian`).
+    Require(f64),
+}
+
 /// In-place Cholesky factorisation `A = L Lᵀ` of the `n × n` block at (`offset`,
 /// `offset`) of a column-major matrix with leading dimension `ld`, reading and writing
 /// the lower triangle only, and `1 / L[j, j]` into `inverse_diagonal` (`n` entries; the
 /// columns are scaled by it too, one division per column).
 ///
-/// A pivot that comes out below `floor · (1 + A_jj)` (rounding in the Schur complements
-/// of a block with very large entries, as the interior-point weights produce near a
-/// solution) is raised to that floor: the factor is then that of a slightly perturbed
-/// matrix, which is harmless because the interior-point method evaluates its residuals
-/// exactly. Returns `false`, leaving the factor unusable, for a pivot that is not finite,
-/// for a non-positive diagonal entry (an unpenalised and unconstrained control) and for a
-/// pivot more negative than rounding explains (an indefinite block).
+/// Small pivots are treated as `pivots` says. Returns `false`, leaving the factor
+/// unusable, for a pivot that is not finite and for one that `pivots` rejects.
 #[inline(always)]
 pub fn cholesky(
     a: &mut [f64],
     ld: usize,
     offset: usize,
     n: usize,
-    floor: f64,
+    pivots: Pivots,
     inverse_diagonal: &mut [f64],
 ) -> bool {
     let inverse_diagonal = &mut inverse_diagonal[..n];
@@ -172,12 +186,21 @@ pub fn cholesky(
         if !d.is_finite() {
             return false;
         }
-        let minimum = floor * (1.0 + diagonal.abs());
-        if d < minimum {
-            if diagonal.is_nan() || diagonal <= 0.0 || d < -NEGATIVE_PIVOT * diagonal {
-                return false;
+        match pivots {
+            Pivots::Regularize(floor) => {
+                let minimum = floor * (1.0 + diagonal.abs());
+                if d < minimum {
+                    if diagonal.is_nan() || diagonal <= 0.0 || d < -NEGATIVE_PIVOT * diagonal {
+                        return false;
+                    }
+                    d = minimum;
+                }
             }
-            d = minimum;
+            Pivots::Require(floor) => {
+                if d <= floor.max(REQUIRED_MARGIN * diagonal) {
+                    return false;
+                }
+            }
         }
         let d = d.sqrt();
         let inverse = 1.0 / d;
@@ -204,7 +227,14 @@ mod tests {
         // L = [[2, 0], [1, 2]].
         let mut a = [9.0, 9.0, 9.0, 9.0, 4.0, 2.0, 9.0, 2.0, 5.0];
         let mut inverse = [0.0; 2];
-        assert!(cholesky(&mut a, 3, 1, 2, 1e-14, &mut inverse));
+        assert!(cholesky(
+            &mut a,
+            3,
+            1,
+            2,
+            Pivots::Regularize(1e-14),
+            &mut inverse
+        ));
         assert_eq!((a[4], a[5], a[8]), (2.0, 1.0, 2.0));
         assert_eq!(inverse, [0.5, 0.5]);
         let l = Lower {
@@ -229,14 +259,42 @@ mod tests {
         // raised to the floor; [[0]] is singular outright.
         let mut inverse = [0.0; 2];
         let mut a = [1.0, 1.0, 1.0, 1.0];
-        assert!(cholesky(&mut a, 2, 0, 2, 1e-10, &mut inverse));
+        assert!(cholesky(
+            &mut a,
+            2,
+            0,
+            2,
+            Pivots::Regularize(1e-10),
+            &mut inverse
+        ));
         assert!((a[3] - (2e-10f64).sqrt()).abs() < 1e-15);
         let mut z = [0.0];
-        assert!(!cholesky(&mut z, 1, 0, 1, 1e-10, &mut inverse));
+        assert!(!cholesky(
+            &mut z,
+            1,
+            0,
+            1,
+            Pivots::Regularize(1e-10),
+            &mut inverse
+        ));
         let mut indefinite = [1.0, 2.0, 2.0, 1.0];
-        assert!(!cholesky(&mut indefinite, 2, 0, 2, 1e-10, &mut inverse));
+        assert!(!cholesky(
+            &mut indefinite,
+            2,
+            0,
+            2,
+            Pivots::Regularize(1e-10),
+            &mut inverse
+        ));
         let mut nan = [f64::NAN];
-        assert!(!cholesky(&mut nan, 1, 0, 1, 1e-10, &mut inverse));
+        assert!(!cholesky(
+            &mut nan,
+            1,
+            0,
+            1,
+            Pivots::Regularize(1e-10),
+            &mut inverse
+        ));
     }
 
     #[test]

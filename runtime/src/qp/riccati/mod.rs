@@ -32,13 +32,13 @@
 //! homogeneous embedding. Bounds count as equal only when they are equal as numbers.
 
 mod dense;
-mod recursion;
+pub(crate) mod recursion;
 mod rows;
-mod shape;
+pub(crate) mod shape;
 
 use std::time::Instant;
 
-use self::recursion::Recursion;
+use self::recursion::{Pivots, Recursion, PIVOT_FLOOR};
 use self::rows::{norm_inf, Rows, Step};
 use self::shape::{Dynamic, Fixed, Shape};
 use super::{QpData, QpError, QpGuess, QpSolution, QpSolver, QpStatus, QpStructure};
@@ -178,7 +178,10 @@ impl RiccatiQp {
                 block.copy_from_slice(&self.hessian[hessian_block(&d, k)]);
                 self.rows.add_weights(k, block, ld);
             }
-            if !self.recursion.factor(&self.jacobian) {
+            if !self
+                .recursion
+                .factor(&self.jacobian, Pivots::Regularize(PIVOT_FLOOR))
+            {
                 return false;
             }
         }

@@ -27,13 +27,14 @@
 //! `NX²·NZ` (for `P_{k+1} J_k`, less with structural zeros of `J_k`) `+ NX·NZ²/2 + NU³/6 +
 //! NU²·NX/2 + NX²·NU/2` multiply-adds.
 
+pub use super::dense::Pivots;
 use super::dense::{add_times, add_transpose_times, axpy, cholesky, dot, mirror_lower, mul, Lower};
 use super::shape::Shape;
 use crate::layout::OcpDims;
 
-/// Smallest pivot of the control block's Cholesky factor, relative to its diagonal entry
-/// (see [`cholesky`]).
-const PIVOT_FLOOR: f64 = 1e-13;
+/// Smallest pivot of the control block's Cholesky factor in the interior-point method,
+/// relative to its diagonal entry (see [`Pivots::Regularize`]).
+pub const PIVOT_FLOOR: f64 = 1e-13;
 
 /// Storage of the recursion, sized at set-up.
 #[derive(Clone, Debug)]
@@ -62,7 +63,7 @@ type SolveKernel = fn(&mut Recursion, &[f64], &[f64], &[f64], &mut [f64], &mut [
 /// The recursion's kernels, instantiated for one [`Shape`].
 #[derive(Clone, Copy)]
 struct Kernels {
-    factor: fn(&mut Recursion, &[f64]) -> bool,
+    factor: fn(&mut Recursion, &[f64], Pivots) -> bool,
     solve: SolveKernel,
 }
 
@@ -107,10 +108,10 @@ impl Recursion {
 
     /// Backward factorisation with the Jacobians `jac` (`N` blocks `NX × NZ`); the blocks
     /// must hold `H̃_k` (see [`Recursion::block_mut`]). Returns `false` if a control block
-    /// is not positive definite (see [`cholesky`]).
-    pub fn factor(&mut self, jac: &[f64]) -> bool {
+    /// is not positive definite, small pivots treated as `pivots` says (see [`cholesky`]).
+    pub fn factor(&mut self, jac: &[f64], pivots: Pivots) -> bool {
         let factor = self.kernels.factor;
-        factor(self, jac)
+        factor(self, jac, pivots)
     }
 
     /// Solves the factorised system for the gradient `q` (stacked like `y`) and the
@@ -122,7 +123,7 @@ impl Recursion {
 }
 
 /// [`Recursion::factor`] for shape `S`.
-fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64]) -> bool {
+fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> bool {
     let shape = S::of(&rec.d);
     let (n, nx, nu, nz) = (rec.d.horizon, shape.nx(), shape.nu(), shape.nz());
     mirror_lower(&mut rec.p[OcpDims::block(n, nx * nx)], nx);
@@ -143,7 +144,7 @@ fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64]) -> bool {
             }
         }
         let inverse_diagonal = &mut rec.inverse_diagonal[OcpDims::block(k, nu)];
-        if !cholesky(mk, nz, nx, nu, PIVOT_FLOOR, inverse_diagonal) {
+        if !cholesky(mk, nz, nx, nu, pivots, inverse_diagonal) {
             return false;
         }
         // Y = L⁻¹ M_ux in the state columns' control rows; P_k = M_xx − YᵀY.
