@@ -9,7 +9,8 @@
 //!
 //! A further argument `rti` profiles one real-time iteration (preparation + feedback) per
 //! recorded state instead of a full solve; `--riccati-tol T` sets the Riccati backend's
-//! `tol_gap` and `tol_feas` to `T` (to measure what the QP tolerance costs in iterations).
+//! `tol_gap` and `tol_feas` to `T` (to measure what the QP tolerance costs in iterations),
+//! `--warm-floor F` its `warm_start_floor` (the smallest slack of a warm start).
 //!
 //! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
 //! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).
@@ -50,10 +51,22 @@ struct Options<'a> {
     mode: SqpMode,
     /// Overrides the Riccati backend's `tol_gap` and `tol_feas`.
     riccati_tol: Option<f64>,
+    /// Overrides the Riccati backend's `warm_start_floor`.
+    warm_floor: Option<f64>,
+}
+
+/// The positive, finite value following option `name`.
+fn positive<'a>(name: &str, rest: &mut impl Iterator<Item = &'a String>) -> Result<f64, String> {
+    let t = rest.next().ok_or(format!("{name} needs a value"))?;
+    let t: f64 = t.parse().map_err(|e| format!("{name} {t}: {e}"))?;
+    if !(t.is_finite() && t > 0.0) {
+        return Err(format!("{name} {t}: must be positive"));
+    }
+    Ok(t)
 }
 
 impl<'a> Options<'a> {
-    /// `BACKEND [rti] [--riccati-tol T]`.
+    /// `BACKEND [rti] [--riccati-tol T] [--warm-floor F]`.
     fn parse(args: &'a [String]) -> Result<Self, String> {
         let (backend, rest) = args.split_first().ok_or("missing backend")?;
         if !matches!(backend.as_str(), "riccati" | "clarabel") {
@@ -63,19 +76,14 @@ impl<'a> Options<'a> {
             backend,
             mode: SqpMode::Full,
             riccati_tol: None,
+            warm_floor: None,
         };
         let mut rest = rest.iter();
         while let Some(arg) = rest.next() {
             match arg.as_str() {
                 "rti" => options.mode = SqpMode::RealTimeIteration,
-                "--riccati-tol" => {
-                    let t = rest.next().ok_or("--riccati-tol needs a value")?;
-                    let t: f64 = t.parse().map_err(|e| format!("--riccati-tol {t}: {e}"))?;
-                    if !(t.is_finite() && t > 0.0) {
-                        return Err(format!("--riccati-tol {t}: must be positive"));
-                    }
-                    options.riccati_tol = Some(t);
-                }
+                "--riccati-tol" => options.riccati_tol = Some(positive(arg, &mut rest)?),
+                "--warm-floor" => options.warm_floor = Some(positive(arg, &mut rest)?),
                 other => return Err(format!("unknown argument {other}")),
             }
         }
@@ -91,6 +99,9 @@ fn run<M: Model + Clone>(r: Replay<M>, options: &Options) {
             if let Some(t) = options.riccati_tol {
                 settings.tol_gap = t;
                 settings.tol_feas = t;
+            }
+            if let Some(f) = options.warm_floor {
+                settings.warm_start_floor = f;
             }
             let mut sqp = r.solver::<RiccatiQp>(settings, mode);
             profile_loop(&r, &mut sqp, mode)
@@ -119,7 +130,7 @@ fn main() {
     let (name, options) = match parsed {
         Ok(parsed) => parsed,
         Err(e) => {
-            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T]");
+            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T] [--warm-floor F]");
             std::process::exit(2);
         }
     };

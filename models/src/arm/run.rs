@@ -2,7 +2,7 @@
 //! figures of Tables 6.3 and 6.4.
 
 use nmpc::prelude::*;
-use nmpc::{HessianApproximation, QpSolver, Regularization, RiccatiSettings, StopReason};
+use nmpc::{QpSolver, Regularization, RiccatiSettings, StopReason};
 
 use super::{lagrangian, newton_euler, preference};
 use crate::scenario::{Metric, RunLength, ScenarioError, ScenarioRun, Series};
@@ -90,17 +90,19 @@ pub struct ArmSettings {
 /// The SQP settings of the arm controllers: the defaults, except
 /// - a stationarity tolerance of `10⁻⁴` (the costs are of order `10²`-`10³`, so this is
 ///   `10⁻⁶`-`10⁻⁷` relative; the closed-loop figures agree to four digits with `10⁻⁶`),
-/// - [`HessianApproximation::CostOnly`]: the Hessian of the cost without the curvature of
-///   the dynamics. For the Newton-Euler model, whose dynamics are linear, this is the exact
-///   Hessian; for the Lagrangian model it saves a tenth of the SQP iterations and a quarter
-///   of the solve time, with the same closed loops;
 /// - [`Regularization::Clip`]: the Hessians of `‖Γ‖²` and of the end-effector error are
 ///   indefinite away from the solution; clipping their negative curvature takes about a
 ///   quarter fewer SQP iterations here than mirroring it, with the same closed loops.
+///
+/// The Hessian is the default exact one ([`nmpc::HessianApproximation::Exact`]): with the
+/// Riccati backend the SQP keeps it unmodified wherever the QP's reduced Hessian is
+/// positive definite (`SqpSettings::reduced_hessian_test`), which along the benchmark loop
+/// takes the Lagrangian arm's mean SQP iterations from 4.57 with the cost-only Hessian
+/// (the earlier choice here) to 4.02 at the same solve time. For the Newton-Euler model,
+/// whose dynamics are linear, the two are the same Hessian.
 pub fn solver_settings() -> SqpSettings {
     SqpSettings {
         tol_stationarity: 1e-4,
-        hessian: HessianApproximation::CostOnly,
         regularization: Regularization::Clip,
         ..SqpSettings::default()
     }

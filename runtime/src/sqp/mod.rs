@@ -645,8 +645,10 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             && r.complementarity <= self.settings.tol_complementarity
     }
 
-    /// Convexifies the Hessian, fills the QP data at the iterate and loads it.
-    /// With `with_x0`, `r_0 = x̂ − x_0`; without (preparation), `r_0 = 0`.
+    /// Convexifies the Hessian, fills the QP data at the iterate and loads it, with the
+    /// iterate's multipliers as the backend's guess (see [`QpGuess::converged`]). With
+    /// `with_x0` (full SQP), `r_0 = x̂ − x_0`; without (preparation of a real-time
+    /// iteration), `r_0 = 0`.
     fn load_qp(&mut self, with_x0: bool) -> Result<(), QpError> {
         let test = (self.settings.reduced_hessian_test && !Q::CONVEX_BLOCKS_REQUIRED)
             .then_some(&mut self.reduced_hessian);
@@ -668,6 +670,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             bounds: &self.it.bounds,
             path: &self.it.path,
             terminal: &self.it.terminal,
+            converged: with_x0,
         });
         Ok(())
     }

@@ -67,8 +67,18 @@ pub struct RiccatiSettings {
     /// Start from the multipliers offered by [`QpSolver::warm_start`] (the SQP's current
     /// ones) instead of the cold least-squares start, when they are not all zero.
     pub warm_start: bool,
-    /// Smallest slack of a warm start; multipliers start at least at `floor²/s`.
+    /// Smallest slack of a warm start from a real-time iteration's guess
+    /// ([`QpGuess::converged`] false); multipliers start at least at `floor²/s`.
     pub warm_start_floor: f64,
+    /// Smallest slack of a warm start from a converged guess (full SQP). Such a guess is
+    /// nearly the QP's solution: starting its active slacks and inactive multipliers that
+    /// close to zero saves most interior-point iterations. Measured along the benchmark
+    /// loops (interior-point iterations per full SQP solve, floor `10⁻²` → `10⁻⁶`):
+    /// holonomic 4.8 → 2.9, ch. 4 robot 3.1 → 1.7, sinusoid 17.3 → 11.8, square
+    /// 24.6 → 20.0, Newton–Euler arm 3.6 → 2.0, Lagrangian arm 8.1 → 4.1. After one
+    /// real-time iteration the small floor costs iterations instead (sinusoid RTI
+    /// 12.4 → 18.9), hence the two floors.
+    pub warm_start_floor_min: f64,
 }
 
 impl Default for RiccatiSettings {
@@ -81,6 +91,7 @@ impl Default for RiccatiSettings {
             equality_regularization: 1e-9,
             warm_start: true,
             warm_start_floor: 1e-2,
+            warm_start_floor_min: 1e-6,
         }
     }
 }
@@ -368,10 +379,11 @@ impl RiccatiQp {
                 "equality_regularization = {reg} must lie in (0, 1)"
             )));
         }
-        let floor = settings.warm_start_floor;
-        if !(floor.is_finite() && floor > 0.0) {
+        let (floor, min) = (settings.warm_start_floor, settings.warm_start_floor_min);
+        if !(floor.is_finite() && floor > 0.0 && min.is_finite() && min > 0.0) {
             return Err(QpError(format!(
-                "warm_start_floor = {floor} must be finite and positive"
+                "warm_start_floor = {floor} and warm_start_floor_min = {min} must be finite \
+                 and positive"
             )));
         }
         if !(settings.step_fraction > 0.0 && settings.step_fraction < 1.0) {
@@ -502,7 +514,11 @@ impl QpSolver for RiccatiQp {
             guess.bounds,
             guess.path,
             guess.terminal,
-            self.settings.warm_start_floor,
+            if guess.converged {
+                self.settings.warm_start_floor_min
+            } else {
+                self.settings.warm_start_floor
+            },
         );
         self.warm = informative && guess.equality.iter().all(|v| v.is_finite());
         if self.warm {
