@@ -348,3 +348,51 @@ fn the_update_hook_moves_the_reference_before_each_step() {
         assert!(rec.status.iter().all(|s| s.has_iterate()));
     }
 }
+
+/// A warm start that exceeds its budget of interior-point iterations
+/// (`RiccatiSettings::warm_start_max_iter`) is given up for the cold start: with a budget of
+/// one iteration nearly every warm start falls back, and the closed loop is the one of the
+/// cold-started QPs (the oracle), to the SQP's tolerances.
+#[test]
+fn warm_starts_over_their_budget_fall_back_to_the_cold_start() {
+    let x0 = [1.0, -0.6, 1.5];
+    let options = Simulation {
+        max_steps: 60,
+        stop_on_failure: true,
+    };
+    let run = |qp: nmpc_runtime::RiccatiSettings| {
+        let mut sqp = Sqp::<_, RiccatiQp>::with_qp_settings(
+            holonomic(10, 0.1, 0.05),
+            settings(WarmStart::ShiftPropagate, SqpMode::Full),
+            qp,
+        )
+        .unwrap();
+        simulate(&mut sqp, &x0, &options, arrived).unwrap()
+    };
+    let budget = run(nmpc_runtime::RiccatiSettings {
+        warm_start_max_iter: 1,
+        ..Default::default()
+    });
+    let cold = run(nmpc_runtime::RiccatiSettings {
+        warm_start: false,
+        ..Default::default()
+    });
+    let warm = run(Default::default());
+    assert_eq!(budget.steps(), cold.steps());
+    for rec in [&budget, &cold, &warm] {
+        assert!(rec.status.iter().all(|s| *s == SolveStatus::Solved));
+    }
+    for n in 0..budget.steps() {
+        for (a, b) in budget.u(n).iter().zip(cold.u(n)) {
+            assert!((a - b).abs() < 1e-5, "step {n}: {a} vs {b}");
+        }
+    }
+    // The fallback costs iterations: more than the warm starts that stay within budget.
+    let its = |rec: &nmpc_runtime::ClosedLoopRecord| -> u32 { rec.qp_iterations.iter().sum() };
+    assert!(
+        its(&budget) > its(&warm),
+        "{} vs {}",
+        its(&budget),
+        its(&warm)
+    );
+}

@@ -67,6 +67,13 @@ pub struct RiccatiSettings {
     /// Start from the multipliers offered by [`QpSolver::warm_start`] (the SQP's current
     /// ones) instead of the cold least-squares start, when they are not all zero.
     pub warm_start: bool,
+    /// Interior-point iterations a warm start may take before the solve gives it up for
+    /// the cold start (at most `max_iter`). A guess can leave the method badly centred:
+    /// on the sinusoid's real-time iterations a few warm starts cycled (`μ` rising and
+    /// falling around `10⁻⁴`, steps alternating between `0.01` and `0.5`) until the
+    /// iteration limit, while every warm start that converges there takes at most ~60
+    /// iterations and almost all fewer than 25.
+    pub warm_start_max_iter: u32,
     /// Smallest slack of a warm start from a real-time iteration's guess
     /// ([`QpGuess::converged`] false); multipliers start at least at `floor²/s`.
     pub warm_start_floor: f64,
@@ -90,6 +97,7 @@ impl Default for RiccatiSettings {
             step_fraction: 0.995,
             equality_regularization: 1e-9,
             warm_start: true,
+            warm_start_max_iter: 30,
             warm_start_floor: 1e-2,
             warm_start_floor_min: 1e-6,
         }
@@ -238,7 +246,14 @@ impl RiccatiQp {
             self.rows.unit_start();
         }
         let fraction = self.settings.step_fraction;
-        for it in 0..self.settings.max_iter {
+        let limit = if self.warm {
+            self.settings
+                .warm_start_max_iter
+                .min(self.settings.max_iter)
+        } else {
+            self.settings.max_iter
+        };
+        for it in 0..limit {
             let r = self.residuals();
             if !r.finite() {
                 return QpStatus::Failed;
@@ -279,6 +294,11 @@ impl RiccatiQp {
             // solve 7.5 -> 4.8 on the holonomic robot, 19.4 -> 9.2 on the Lagrangian arm).
             let alpha = (fraction.max(1.0 - r.mu) * self.rows.max_step()).min(1.0);
             self.take_step(alpha);
+        }
+        // The last step may have converged.
+        let r = self.residuals();
+        if r.finite() && self.converged(&r) {
+            return QpStatus::Solved;
         }
         QpStatus::Failed
     }
@@ -388,6 +408,9 @@ impl RiccatiQp {
         }
         if !(settings.step_fraction > 0.0 && settings.step_fraction < 1.0) {
             return Err(QpError("step_fraction must lie in (0, 1)".into()));
+        }
+        if settings.warm_start_max_iter == 0 {
+            return Err(QpError("warm_start_max_iter must be positive".into()));
         }
         if settings.max_iter == 0 {
             return Err(QpError("max_iter must be at least 1".into()));
