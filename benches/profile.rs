@@ -10,7 +10,8 @@
 //! A further argument `rti` profiles one real-time iteration (preparation + feedback) per
 //! recorded state instead of a full solve; `--riccati-tol T` sets the Riccati backend's
 //! `tol_gap` and `tol_feas` to `T` (to measure what the QP tolerance costs in iterations),
-//! `--warm-floor F` its `warm_start_floor` (the smallest slack of a warm start).
+//! `--warm-floor F` its `warm_start_floor` (the smallest slack of a warm start after a
+//! real-time iteration).
 //!
 //! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
 //! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).
@@ -32,8 +33,8 @@ fn profile_loop<M: Model + Clone, Q: QpSolver>(
     r: &Replay<M>,
     sqp: &mut nmpc::Sqp<M, Q>,
     mode: SqpMode,
-) -> (f64, u64) {
-    let (mut total, mut qp_iterations) = (0.0, 0);
+) -> (f64, u64, usize) {
+    let (mut total, mut qp_iterations, mut iterations) = (0.0, 0, 0);
     for n in 0..r.len() {
         let sol = match mode {
             SqpMode::RealTimeIteration => r.rti(sqp, n),
@@ -41,8 +42,9 @@ fn profile_loop<M: Model + Clone, Q: QpSolver>(
         };
         total += sol.objective;
         qp_iterations += u64::from(sol.qp_iterations);
+        iterations += sol.iterations;
     }
-    (total, qp_iterations)
+    (total, qp_iterations, iterations)
 }
 
 /// The command line after the scenario.
@@ -93,7 +95,7 @@ impl<'a> Options<'a> {
 
 fn run<M: Model + Clone>(r: Replay<M>, options: &Options) {
     let mode = options.mode;
-    let (total, qp_iterations) = match options.backend {
+    let (total, qp_iterations, iterations) = match options.backend {
         "riccati" => {
             let mut settings = r.riccati.clone().expect("riccati");
             if let Some(t) = options.riccati_tol {
@@ -113,10 +115,11 @@ fn run<M: Model + Clone>(r: Replay<M>, options: &Options) {
         other => unreachable!("backend {other} passed Options::parse"),
     };
     println!(
-        "{}: {} solves, Σ V_N = {}, {:.2} QP iterations per solve",
+        "{}: {} solves, Σ V_N = {}, {:.2} SQP and {:.2} QP iterations per solve",
         r.name,
         r.len(),
         black_box(total),
+        iterations as f64 / r.len() as f64,
         qp_iterations as f64 / r.len() as f64
     );
 }
