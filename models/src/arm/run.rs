@@ -98,8 +98,11 @@ pub struct ArmSettings {
 /// Riccati backend the SQP keeps it unmodified wherever the QP's reduced Hessian is
 /// positive definite (`SqpSettings::reduced_hessian_test`), which along the benchmark loop
 /// takes the Lagrangian arm's mean SQP iterations from 4.57 with the cost-only Hessian
-/// (the earlier choice here) to 4.02 at the same solve time. For the Newton-Euler model,
-/// whose dynamics are linear, the two are the same Hessian.
+/// (the earlier choice here) to 4.02, and its callgrind instructions along the loop from
+/// 138.6 M to 122.1 M. The real-time iteration, which keeps the convexified Hessian, does
+/// better with the cost-only one (36.8 M instead of 58.7 M instructions, Σ V_N 24804
+/// instead of 25474 along the loop); the chapter's controllers run full solves. For the
+/// Newton-Euler model, whose dynamics are linear, the two are the same Hessian.
 pub fn solver_settings() -> SqpSettings {
     SqpSettings {
         tol_stationarity: 1e-4,
