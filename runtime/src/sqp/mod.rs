@@ -650,14 +650,12 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
     /// `with_x0` (full SQP), `r_0 = x̂ − x_0`; without (preparation of a real-time
     /// iteration), `r_0 = 0`.
     fn load_qp(&mut self, with_x0: bool) -> Result<(), QpError> {
-        // Only a line search guards the exact Hessian's steps far from the solution: the
-        // real-time iteration and full steps keep the convexified model.
+        // A real-time iteration takes one full step per sample, never iterating to
+        // convergence: it keeps the convexified, more conservative model.
         let s = &self.settings;
-        let test = (s.reduced_hessian_test
-            && !Q::CONVEX_BLOCKS_REQUIRED
-            && s.mode == SqpMode::Full
-            && s.globalization == Globalization::MeritLineSearch)
-            .then_some(&mut self.reduced_hessian);
+        let test =
+            (s.reduced_hessian_test && !Q::CONVEX_BLOCKS_REQUIRED && s.mode == SqpMode::Full)
+                .then_some(&mut self.reduced_hessian);
         convexify(
             &self.dims,
             &mut self.lin,

@@ -93,10 +93,10 @@ pub struct SqpSettings {
     /// and the backend solves such QPs ([`crate::QpSolver::CONVEX_BLOCKS_REQUIRED`] is
     /// `false`); `regularization` then applies only to the iterates where the test fails.
     /// Keeps the exact Hessian, and Newton's quadratic convergence, wherever that is
-    /// possible. Only in [`SqpMode::Full`] with [`Globalization::MeritLineSearch`]: without
-    /// a line search the exact Hessian's steps far from the solution are not safeguarded
-    /// (with it, the Newton–Euler arm's real-time iterations ended with a 15 times larger
-    /// Σ V_N along the benchmark loop than with the convexified Hessian).
+    /// possible. Only in [`SqpMode::Full`]: a real-time iteration takes one full step per
+    /// sample and never iterates to convergence, and with the exact Hessian the
+    /// Newton–Euler arm's real-time iterations ended with a 15 times larger Σ V_N along the
+    /// benchmark loop than with the convexified one.
     pub reduced_hessian_test: bool,
     /// Step acceptance rule.
     pub globalization: Globalization,
