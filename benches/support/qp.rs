@@ -24,7 +24,7 @@
 use nmpc::layout::OcpDims;
 use nmpc::linalg::{is_positive_definite, reconstruct, symmetric_eigen};
 use nmpc::qp::{QpData, QpSolution, QpStructure};
-use nmpc::sqp::{Components, ReducedHessian};
+use nmpc::sqp::{decouple_fixed, Components, ReducedHessian};
 use nmpc::{
     HessianApproximation, Model, Ocp, QpSolver, Regularization, Solution, SqpSettings,
     StageDerivatives, TerminalDerivatives,
@@ -246,13 +246,7 @@ pub fn first_qp<M: Model, Q: QpSolver>(
         } else {
             (&mut hessian[n * nz * nz..], nx)
         };
-        for i in (0..m).filter(|&i| fixed(k * nz + i)) {
-            for j in (0..m).filter(|&j| j != i) {
-                block[i + j * m] = 0.0;
-                block[j + i * m] = 0.0;
-            }
-            block[i + i * m] = block[i + i * m].abs();
-        }
+        decouple_fixed(block, m, |i| fixed(k * nz + i));
     }
     let keep_exact = settings.regularization != Regularization::None
         && settings.reduced_hessian_test

@@ -96,6 +96,21 @@ pub fn with_diagonal(pattern: &Sparsity, n: usize) -> Vec<(usize, usize)> {
     out
 }
 
+/// Zeroes the off-diagonal entries of the rows and columns of the `n × n` column-major
+/// `block` whose variables `i` are fixed (`fixed(i)`: `lower = upper`), and replaces their
+/// diagonal by its absolute value: a fixed variable's step is fixed, so its couplings only
+/// set its own bound multiplier and must not be mirrored into the free variables' block
+/// (see `sqp::convexify`).
+pub fn decouple_fixed(block: &mut [f64], n: usize, fixed: impl Fn(usize) -> bool) {
+    for i in (0..n).filter(|&i| fixed(i)) {
+        for j in (0..n).filter(|&j| j != i) {
+            block[i + j * n] = 0.0;
+            block[j + i * n] = 0.0;
+        }
+        block[i + i * n] = block[i + i * n].abs();
+    }
+}
+
 /// Regularises the blocks of one size with preallocated scratch space.
 #[derive(Clone, Debug)]
 pub struct BlockConvexifier {

@@ -41,7 +41,7 @@ mod settings;
 use std::fmt;
 use std::time::Instant;
 
-pub use self::convexify::Components;
+pub use self::convexify::{decouple_fixed, Components};
 pub use self::reduced_hessian::ReducedHessian;
 pub use self::settings::{
     Globalization, HessianApproximation, Regularization, SettingsError, SqpMode, SqpSettings,
@@ -954,14 +954,15 @@ fn convexify(
     let nz = d.nz();
     let nz2 = nz * nz;
     for k in 0..d.horizon {
-        decouple_fixed(&mut lin.hessian[OcpDims::block(k, nz2)], nz, bounds, k * nz);
+        let offset = k * nz;
+        decouple_fixed(&mut lin.hessian[OcpDims::block(k, nz2)], nz, |i| {
+            bounds.lower[offset + i] == bounds.upper[offset + i]
+        });
     }
-    decouple_fixed(
-        &mut lin.hessian[d.horizon * nz2..],
-        d.nx,
-        bounds,
-        d.horizon * nz,
-    );
+    let offset = d.horizon * nz;
+    decouple_fixed(&mut lin.hessian[d.horizon * nz2..], d.nx, |i| {
+        bounds.lower[offset + i] == bounds.upper[offset + i]
+    });
     if s.regularization == Regularization::None {
         return;
     }
@@ -990,24 +991,6 @@ fn convexify(
     );
 }
 
-/// Zeroes the off-diagonal entries of the rows and columns of the `n × n` column-major
-/// `block` whose variables `w[offset + i]` are fixed by `lower = upper`, and replaces their
-/// diagonal by its absolute value (see [`convexify`]).
-fn decouple_fixed(block: &mut [f64], n: usize, bounds: &Bounds, offset: usize) {
-    for i in 0..n {
-        if bounds.lower[offset + i] != bounds.upper[offset + i] {
-            continue;
-        }
-        for j in 0..n {
-            if j != i {
-                block[i + j * n] = 0.0;
-                block[j + i * n] = 0.0;
-            }
-        }
-        block[i + i * n] = block[i + i * n].abs();
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1031,7 +1014,7 @@ mod tests {
         let mut h = vec![1.0, 2.0, 0.0, 2.0, -3.0, 1.0, 0.0, 1.0, 4.0];
         let inf = f64::INFINITY;
         let b = bounds(vec![-inf, 0.5, -1.0], vec![inf, 0.5, 1.0]);
-        decouple_fixed(&mut h, 3, &b, 0);
+        decouple_fixed(&mut h, 3, |i| b.lower[i] == b.upper[i]);
         assert_eq!(h, vec![1.0, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 4.0]);
         let mut conv = BlockConvexifier::new(&Sparsity::Dense, 3);
         assert!(!conv.apply(&mut h, Regularization::Mirror, 1e-8));
@@ -1046,7 +1029,7 @@ mod tests {
         // An offset addresses the variables of later stages.
         let mut g = vec![2.0, -1.0, -1.0, 2.0];
         let b = bounds(vec![0.0, 0.0, 1.0, -inf], vec![1.0, 1.0, 1.0, inf]);
-        decouple_fixed(&mut g, 2, &b, 2);
+        decouple_fixed(&mut g, 2, |i| b.lower[2 + i] == b.upper[2 + i]);
         assert_eq!(g, vec![2.0, 0.0, 0.0, 2.0]);
     }
 }

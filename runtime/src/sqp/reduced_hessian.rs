@@ -38,7 +38,8 @@ use crate::qp::riccati::shape::{Dynamic, Fixed, Shape};
 pub struct ReducedHessian {
     d: OcpDims,
     recursion: Recursion,
-    /// The dynamics Jacobians with the columns of fixed controls zeroed.
+    /// The dynamics Jacobians with the columns of fixed controls zeroed (filled only when
+    /// there are fixed controls).
     jacobian: Vec<f64>,
 }
 
@@ -77,7 +78,8 @@ impl ReducedHessian {
     ) -> bool {
         let d = self.d;
         let (n, nx, nz) = (d.horizon, d.nx, d.nz());
-        self.jacobian.copy_from_slice(&jacobian[..n * nx * nz]);
+        // The Jacobians are copied only if a fixed control needs its column zeroed.
+        let mut copied = false;
         for k in 0..=n {
             let m = if k < n { nz } else { nx };
             let block = self.recursion.block_mut(k);
@@ -93,11 +95,15 @@ impl ReducedHessian {
                     block[j + i * nz] = 0.0;
                 }
                 block[i + i * nz] = 1.0;
+                if !copied {
+                    self.jacobian.copy_from_slice(&jacobian[..n * nx * nz]);
+                    copied = true;
+                }
                 self.jacobian[k * nx * nz + i * nx..k * nx * nz + (i + 1) * nx].fill(0.0);
             }
         }
-        self.recursion
-            .factor(&self.jacobian, Pivots::Require(floor))
+        let jacobian = if copied { &self.jacobian[..] } else { jacobian };
+        self.recursion.factor(jacobian, Pivots::Require(floor))
     }
 }
 
