@@ -15,8 +15,7 @@ use nmpc_models::point_stabilization::table::{
     reproduces_table_3_1, rounds_to, scan, table_3_1, INITIAL_CONDITIONS, TABLE_3_1,
 };
 use nmpc_models::point_stabilization::{
-    cases, closed_loop_qp_settings, holonomic, Setup, Weights, HORIZON_SWEEP, SAMPLING_SWEEP,
-    SCENARIO, SHORT_STEPS,
+    cases, holonomic, Setup, Weights, HORIZON_SWEEP, SAMPLING_SWEEP, SCENARIO, SHORT_STEPS,
 };
 use nmpc_models::{RunLength, ScenarioRun};
 
@@ -331,7 +330,7 @@ fn closed_loop_agrees_between_qp_backends() {
         "t",
         "r".into(),
         &opts,
-        closed_loop_qp_settings(),
+        nmpc::RiccatiSettings::default(),
         None,
     )
     .unwrap();

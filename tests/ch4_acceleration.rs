@@ -310,9 +310,10 @@ fn six_state_model_with_fixed_orientation_is_the_reduced_model() {
 
     // Closed loops: the 6-state controller with x̄₃ = x̄₆ = 0 follows the reduced one, to
     // the SQP's default tolerances (stationarity 10⁻⁶, a solve accurate to about 10⁻⁶ in
-    // the states).
-    // Both on clarabel (which the 6-state run uses, see `run_robot`), so that only the
-    // model differs.
+    // the states). The reduced one runs on clarabel, the 6-state one (`run_robot`) on the
+    // Riccati backend. Only the predicted x₃, x₆ are bounded to 0; the applied u₃ is zero
+    // to the QP's equality-row accuracy (the Riccati backend's regularised rows, tolerance
+    // 10⁻⁹), so the plant's x₃, x₆ stay at 0 to well below the SQP's primal tolerance 10⁻⁸.
     let reduced =
         run_reduced_with::<ClarabelQp>(&thesis, x0, RunLength::Short, ClarabelSettings::default())
             .unwrap();
@@ -330,8 +331,8 @@ fn six_state_model_with_fixed_orientation_is_the_reduced_model() {
             assert!((p - q).abs() < 1e-5, "step {n}: {a:?} vs {b:?}");
         }
         assert!(
-            b[2].abs() < 1e-12 && b[5].abs() < 1e-12,
-            "x₃, x₆ fixed at 0"
+            b[2].abs() < 1e-9 && b[5].abs() < 1e-9,
+            "x₃, x₆ fixed at 0: {b:?}"
         );
     }
     for (v4, v6) in reduced

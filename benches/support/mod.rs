@@ -267,13 +267,13 @@ fn expect_run(name: &str, run: Result<ScenarioRun, nmpc_models::ScenarioError>) 
 }
 
 /// Chapter 3, §3.5.1: the holonomic robot at N = 2 (τ = 0.025 s, Table 3.1 weights,
-/// wheel speeds ≤ 12 rad/s) from x₀ = (2, 2, π) to ‖x‖ ≤ 0.05; Riccati backend with the
-/// chapter's tolerances (recorded), clarabel at its defaults.
+/// wheel speeds ≤ 12 rad/s) from x₀ = (2, 2, π) to ‖x‖ ≤ 0.05; Riccati backend and
+/// clarabel at their default settings.
 pub fn holonomic_n2() -> Replay<holonomic::Model> {
     let setup = PointSetup::thesis();
     let x0 = point_stabilization::table::INITIAL_CONDITIONS[4];
     let options = point_stabilization::RunOptions::default();
-    let qp = point_stabilization::closed_loop_qp_settings();
+    let qp = RiccatiSettings::default();
     let run = expect_run(
         "holonomic",
         point_stabilization::run::<nmpc::RiccatiQp>(

@@ -229,9 +229,15 @@ fn equality_path_constraint_equals_the_shared_control<Q: QpSolver>() {
     let sol = coupled.solve(&START).unwrap();
     assert_eq!(sol.status, SolveStatus::Solved, "{:?}", sol.residuals);
     assert!((sol.objective - oracle.objective).abs() <= 1e-8 * oracle.objective);
+    // Both solves are converged to the SQP's default tolerances, which bound the controls'
+    // accuracy: an interior-point QP solved to μ ≤ 10⁻⁹ leaves multipliers of about μ/s on
+    // inactive bounds (here ≈ 4·10⁻⁷ at a slack s ≈ 0.03 of u ≥ −1), which the small control
+    // weight (0.01) turns into control differences of a few 10⁻⁶ between the two
+    // formulations (5.6·10⁻⁶ measured at the largest). The equality itself holds exactly.
     for k in 0..N {
         let (u, w) = (sol.u(k), oracle.u[k][0]);
-        assert!((u[0] - w).abs() < 1e-6 && (u[1] - w).abs() < 1e-6, "u_{k}");
+        assert!((u[0] - u[1]).abs() < 1e-12, "u_{k}: {u:?}");
+        assert!((u[0] - w).abs() < 2e-5, "u_{k}: {u:?} vs {w}");
     }
     assert!((oracle.u[0][0].abs() - 1.0).abs() < 1e-7, "bound active");
 }

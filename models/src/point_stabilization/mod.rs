@@ -44,8 +44,7 @@
 //! - **Sweeps.** The thesis does not print the sampling times of Fig. 3.4 (right); we use
 //!   [`SWEEP_TAUS`]. Convergence times are to ‖x‖ ≤ 0.05, and every run also reports the
 //!   decay rate of V so that times to other levels of V can be compared.
-//! - **QP backend.** [`RiccatiQp`] (every control is penalised), with tolerances
-//!   [`closed_loop_qp_settings`].
+//! - **QP backend.** [`RiccatiQp`] (every control is penalised) at its default settings.
 
 mod holonomic_model;
 
@@ -96,18 +95,6 @@ fn options(length: RunLength) -> RunOptions {
     }
 }
 
-/// The Riccati backend's settings in the chapter's closed loops: gap and feasibility
-/// tolerances of 1e-9 instead of the default 1e-10. At 1e-10 its Riccati recursion loses
-/// positive definiteness (a Cholesky factor fails) near the solution of the N = 20,
-/// λ = 0.05 sweep at step 63; 1e-9 is still three orders below the SQP tolerances.
-pub fn closed_loop_qp_settings() -> RiccatiSettings {
-    RiccatiSettings {
-        tol_gap: 1e-9,
-        tol_feas: 1e-9,
-        ..RiccatiSettings::default()
-    }
-}
-
 /// Runs one closed loop with the Riccati QP backend.
 fn run_case(
     setup: &Setup,
@@ -123,7 +110,7 @@ fn run_case(
         scenario,
         label,
         &options(length),
-        closed_loop_qp_settings(),
+        RiccatiSettings::default(),
         table_value,
     )
 }

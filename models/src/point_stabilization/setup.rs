@@ -173,7 +173,7 @@ pub fn tight_settings() -> SqpSettings {
     }
 }
 
-/// Interior-point tolerances of 1e-12 for either QP backend (their defaults are 1e-10).
+/// Interior-point tolerances of 1e-12 for either QP backend (defaults: Riccati 1e-9, clarabel 1e-10).
 pub trait TightQp: QpSolver {
     /// The backend's settings with gap and feasibility tolerances of 1e-12.
     fn tight() -> Self::Settings;

@@ -51,9 +51,19 @@ pub struct RiccatiSettings {
     /// Maximum interior-point iterations per QP.
     pub max_iter: u32,
     /// Tolerance on the complementarity `μ = sᵀλ/m`.
+    ///
+    /// The default `10⁻⁹` (with `tol_feas`) is a decade below the SQP's tightest default
+    /// tolerance (`tol_primal = 10⁻⁸`), so the QP's accuracy does not limit the SQP's
+    /// convergence test. Against `10⁻¹⁰`, measured along the benchmark loops
+    /// (interior-point iterations per full SQP solve, `benches/profile.rs --riccati-tol`):
+    /// sinusoid 11.66 → 10.68, square 20.10 → 17.40, ch. 4 robot 1.69 → 1.46 (SQP
+    /// iterations 1.38 → 1.25); per real-time iteration on the sinusoid 9.93 → 9.09; the
+    /// closed loops' Σ V_N changed by at most 5·10⁻¹³ relative in the full solves. At
+    /// `10⁻¹⁰` the recursion also lost positive definiteness near the solution of one
+    /// chapter-3 closed loop (N = 20, λ = 0.05, step 63).
     pub tol_gap: f64,
     /// Tolerance on the residuals `r_d`, `r_e`, `r_i`, `r_q`, relative to `1 +` the data's
-    /// norm.
+    /// norm (default `10⁻⁹`, see `tol_gap`).
     pub tol_feas: f64,
     /// Fraction of the distance to the boundary of the positive orthant a step may go,
     /// at least; it is raised to `1 − μ` once `μ` is smaller than `1 − step_fraction`.
@@ -92,8 +102,8 @@ impl Default for RiccatiSettings {
     fn default() -> Self {
         Self {
             max_iter: 100,
-            tol_gap: 1e-10,
-            tol_feas: 1e-10,
+            tol_gap: 1e-9,
+            tol_feas: 1e-9,
             step_fraction: 0.995,
             equality_regularization: 1e-9,
             warm_start: true,
