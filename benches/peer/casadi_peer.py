@@ -36,8 +36,9 @@ a form CasADi cannot evaluate, an equivalent smooth form is used:
 IPOPT gets the SQP's tolerances: tol = dual_inf_tol = tol_stationarity, constr_viol_tol =
 tol_primal, compl_inf_tol = tol_complementarity, and exact Hessians (its default). Warm
 start (default `primal-dual`): the previous primal-dual solution shifted by one stage as
-nmpc's ShiftPropagate does (last control duplicated, last state propagated through f),
-with IPOPT's warm_start_init_point. The time of a solve is IPOPT's own `t_proc_total`
+the scenario's nmpc warm start does (`shift-propagate`: last control duplicated, last
+state propagated through f; `shift-repeat-penultimate`: controls (u_1, ..., u_{N-2},
+u_{N-2}, u_{N-1}), x_{N-1} and x_N propagated), with IPOPT's warm_start_init_point. The time of a solve is IPOPT's own `t_proc_total`
 (CPU time inside the solver, function evaluations included; Python overhead excluded).
 """
 
@@ -515,6 +516,7 @@ class Ocp:
                 ubw += upper(sc["control_upper"][k])
         self.lbw, self.ubw = np.array(lbw), np.array(ubw)
         s = sc["settings"]
+        self.warm_start = s.get("warm_start", "shift-propagate")
         scale = opts.tol_scale
         ipopt = {
             "print_level": 0,
@@ -558,37 +560,49 @@ class Ocp:
         return np.clip(w0, self.lbw, self.ubw)
 
     def shift(self, w, lam_w, lam_g, P):
-        """The previous solution shifted by one stage (nmpc's ShiftPropagate)."""
+        """The previous solution shifted by one stage, as nmpc's warm start of the scenario
+        (`self.warm_start`) does: new stage k takes old stage src(k)'s control and
+        multipliers, and the states from `first` on are propagated through f."""
         nx, nu, n = self.nx, self.nu, self.n
         nz = nx + nu
+        repeat = self.warm_start == "shift-repeat-penultimate" and n >= 2
+        src = [k if repeat and k + 2 >= n else min(k + 1, n - 1) for k in range(n)]
+        first = n - 1 if repeat else n
         w = np.array(w).ravel()
-        new = w.copy()
-        new[: (n - 1) * nz] = w[nz : n * nz]
-        new[(n - 1) * nz : (n - 1) * nz + nx] = w[n * nz :]
-        x_last = new[(n - 1) * nz : (n - 1) * nz + nx]
-        u_last = new[(n - 1) * nz + nx : n * nz]
-        p_last = P[nx + (n - 1) * self.np : nx + n * self.np]
-        nxt = np.array(self.step(x_last, u_last, p_last)).ravel()
-        if np.all(np.isfinite(nxt)):
-            new[n * nz :] = nxt
         lw = np.array(lam_w).ravel()
-        new_lw = lw.copy()
-        new_lw[: (n - 1) * nz] = lw[nz : n * nz]
-        new_lw[(n - 1) * nz : (n - 1) * nz + nx] = lw[n * nz :]
+        new, new_lw = w.copy(), lw.copy()
+        for k in range(n):
+            u_new, u_old = slice(k * nz + nx, (k + 1) * nz), slice(src[k] * nz + nx, (src[k] + 1) * nz)
+            new[u_new], new_lw[u_new] = w[u_old], lw[u_old]
+        for k in range(n + 1):
+            # x_k's multipliers (and the state where it is not propagated, or its
+            # propagation fails) from x_{k+1}; x_N keeps its own.
+            x_new, x_old = slice(k * nz, k * nz + nx), slice(min(k + 1, n) * nz, min(k + 1, n) * nz + nx)
+            new_lw[x_new] = lw[x_old]
+            new[x_new] = w[x_old]
+        for k in range(first, n + 1):
+            x_prev = new[(k - 1) * nz : (k - 1) * nz + nx]
+            u_prev = new[(k - 1) * nz + nx : k * nz]
+            p_prev = P[nx + (k - 1) * self.np : nx + k * self.np]
+            nxt = np.array(self.step(x_prev, u_prev, p_prev)).ravel()
+            if np.all(np.isfinite(nxt)):
+                new[k * nz : k * nz + nx] = nxt
         lg = np.array(lam_g).ravel()
         # The duals of g are laid out block by block (dynamics, path per stage, terminal);
-        # stage k takes stage k+1's blocks (rows of different stages may differ).
+        # stage k takes stage src(k)'s blocks (rows of different stages may differ).
         offsets, at = {}, 0
         for kind, k, rows in self.g_blocks:
             offsets[(kind, k)] = (at, rows)
             at += len(rows)
         new_lg = lg.copy()
         for kind in ("dyn", "path"):
-            for k in range(n - 1):
+            for k in range(n):
+                if src[k] == k:
+                    continue
                 dst, rd = offsets[(kind, k)]
-                src, rs = offsets[(kind, k + 1)]
+                s, rs = offsets[(kind, src[k])]
                 if rd == rs and rd:
-                    new_lg[dst : dst + len(rd)] = lg[src : src + len(rs)]
+                    new_lg[dst : dst + len(rd)] = lg[s : s + len(rs)]
         return new, new_lw, new_lg
 
 

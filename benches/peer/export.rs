@@ -107,11 +107,16 @@ fn export<M: Model + Clone, Q: QpSolver>(
     let _ = write!(
         out,
         "\"settings\":{{\"tol_stationarity\":{},\"tol_primal\":{},\"tol_complementarity\":{},\
-         \"max_iter\":{}}},",
+         \"max_iter\":{},\"warm_start\":\"{}\"}},",
         num(s.tol_stationarity),
         num(s.tol_primal),
         num(s.tol_complementarity),
-        s.max_iter
+        s.max_iter,
+        match s.warm_start {
+            nmpc::WarmStart::ShiftPropagate => "shift-propagate",
+            nmpc::WarmStart::ShiftRepeatPenultimate => "shift-repeat-penultimate",
+            other => panic!("the harness mirrors the shift warm starts only, not {other:?}"),
+        }
     );
     let _ = write!(
         out,

@@ -2,8 +2,9 @@
 //! that a backend can be timed on it alone.
 //!
 //! After solve `n` of a recorded loop, the next solve starts from the previous primal-dual
-//! solution shifted by one stage ([`nmpc::WarmStart::ShiftPropagate`]: the last control
-//! duplicated, the last state `f(x_{N−1}, u_{N−1})`), with `x_0 = x̂ = x(n+1)` and the
+//! solution shifted by one stage as the scenario's settings say
+//! ([`nmpc::WarmStart::ShiftPropagate`]: the last control duplicated, the last state
+//! `f(x_{N−1}, u_{N−1})`; or [`nmpc::WarmStart::ShiftRepeatPenultimate`]), with `x_0 = x̂ = x(n+1)` and the
 //! iterate projected onto the bounds; its first QP is the linearisation there (see
 //! `nmpc::qp` for the problem):
 //!
@@ -27,7 +28,7 @@ use nmpc::qp::{QpData, QpSolution, QpStructure};
 use nmpc::sqp::{decouple_fixed, Components, ReducedHessian};
 use nmpc::{
     HessianApproximation, Model, Ocp, QpSolver, Regularization, Solution, SqpSettings,
-    StageDerivatives, TerminalDerivatives,
+    StageDerivatives, TerminalDerivatives, WarmStart,
 };
 
 /// Owned values of one QP (see [`QpData`] for the meaning of each field).
@@ -139,25 +140,43 @@ pub fn first_qp<M: Model, Q: QpSolver>(
     let (nx, nu, nz, ng, n) = (d.nx, d.nu, d.nz(), d.ng, d.horizon);
     let (model, dt) = (ocp.model(), ocp.interval());
 
-    // The shifted primal iterate (ShiftPropagate), x_0 = x̂, projected onto the bounds.
+    // The shifted primal iterate, x_0 = x̂, projected onto the bounds. New stage k takes
+    // the control and the multipliers of old stage `src(k)`; the states from
+    // `propagated` on are propagated through the model (the old x_N where that fails).
+    let repeat = match settings.warm_start {
+        WarmStart::ShiftPropagate => false,
+        WarmStart::ShiftRepeatPenultimate => n >= 2,
+        other => panic!("first_qp rebuilds the shift warm starts only, not {other:?}"),
+    };
+    let src = |k: usize| {
+        if repeat && k + 2 >= n {
+            k
+        } else {
+            (k + 1).min(n - 1)
+        }
+    };
+    let propagated = if repeat { n - 1 } else { n };
     let mut w = vec![0.0; d.n_variables()];
     for k in 0..n {
-        let src = (k + 1).min(n - 1);
-        w[d.u(k)].copy_from_slice(previous.u(src));
-        w[d.x(k)].copy_from_slice(previous.x(k + 1));
+        w[d.u(k)].copy_from_slice(previous.u(src(k)));
+        if k < propagated {
+            w[d.x(k)].copy_from_slice(previous.x(k + 1));
+        }
     }
     let mut next = vec![0.0; nx];
-    model.dynamics(
-        &w[d.x(n - 1)],
-        &w[d.u(n - 1)],
-        ocp.stage_params_of(n - 1),
-        dt,
-        &mut next,
-    );
-    if next.iter().all(|v| v.is_finite()) {
-        w[d.x(n)].copy_from_slice(&next);
-    } else {
-        w[d.x(n)].copy_from_slice(previous.x(n));
+    for k in propagated..=n {
+        model.dynamics(
+            &w[d.x(k - 1)],
+            &w[d.u(k - 1)],
+            ocp.stage_params_of(k - 1),
+            dt,
+            &mut next,
+        );
+        if next.iter().all(|v| v.is_finite()) {
+            w[d.x(k)].copy_from_slice(&next);
+        } else {
+            w[d.x(k)].copy_from_slice(previous.x(n));
+        }
     }
     w[d.x(0)].copy_from_slice(x_hat);
     let mut lower = vec![f64::NEG_INFINITY; d.n_variables()];
@@ -176,8 +195,8 @@ pub fn first_qp<M: Model, Q: QpSolver>(
         *v = v.clamp(*lo, *hi);
     }
 
-    // Shifted multipliers: λ_{k+1} and ν_k of stage k come from stage k+1 (the last
-    // duplicated); the terminal ones stay.
+    // Shifted multipliers: λ_{k+1} and ν_k of stage k come from stage `src(k)`; the
+    // terminal ones stay.
     let exact = settings.hessian == HessianApproximation::Exact;
     let m = previous.multipliers;
     let mut hessian = vec![0.0; d.hessian_len()];
@@ -187,7 +206,7 @@ pub fn first_qp<M: Model, Q: QpSolver>(
     let mut dynamics = vec![0.0; n * nx];
     let mut constraints = vec![0.0; n * ng];
     for k in 0..n {
-        let src = (k + 1).min(n - 1);
+        let src = src(k);
         let mu: Vec<f64> = m
             .dynamics(src)
             .iter()

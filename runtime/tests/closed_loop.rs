@@ -396,3 +396,106 @@ fn warm_starts_over_their_budget_fall_back_to_the_cold_start() {
         its(&warm)
     );
 }
+
+/// The iterate a shift warm start leaves, read as the solution of a solve with
+/// `max_iter = 0` (which returns its starting point): every control, state and multiplier
+/// against the index rules of [`WarmStart`], with the propagated states from the model.
+#[test]
+fn shift_warm_starts_place_every_stage() {
+    let n = 6;
+    let ocp = holonomic(n, 0.1, 0.05);
+    let model = ocp.model().clone();
+    for (warm_start, src, propagated_from) in [
+        (
+            WarmStart::ShiftPropagate,
+            [1, 2, 3, 4, 5, 5], // u_k ← u_{min(k+1, N−1)}
+            n,                  // x_N = f(x_{N−1}, u_{N−1})
+        ),
+        (
+            WarmStart::ShiftRepeatPenultimate,
+            [1, 2, 3, 4, 4, 5], // (u_1, …, u_{N−2}, u_{N−2}, u_{N−1})
+            n - 1,              // x_{N−1}, x_N propagated
+        ),
+    ] {
+        let mut sqp = Sqp::new(ocp.clone(), settings(warm_start, SqpMode::Full)).unwrap();
+        let first = sqp.solve(&[1.0, -0.6, 1.5]).unwrap();
+        assert!(first.status.is_solved());
+        let old_u: Vec<Vec<f64>> = (0..n).map(|k| first.u(k).to_vec()).collect();
+        let old_x: Vec<Vec<f64>> = (0..=n).map(|k| first.x(k).to_vec()).collect();
+        let old_dyn: Vec<Vec<f64>> = (0..n)
+            .map(|k| first.multipliers.dynamics(k).to_vec())
+            .collect();
+        let old_path: Vec<Vec<f64>> = (0..n).map(|k| first.multipliers.path(k).to_vec()).collect();
+        let x1 = old_x[1].clone();
+        sqp.set_settings(SqpSettings {
+            max_iter: 0,
+            ..sqp.settings().clone()
+        })
+        .unwrap();
+        let start = sqp.solve(&x1).unwrap();
+        assert_eq!(start.status, SolveStatus::MaxIterations);
+        assert_eq!(start.x(0), &x1[..]);
+        for k in 0..n {
+            assert_eq!(start.u(k), &old_u[src[k]][..], "{warm_start:?}: u_{k}");
+            assert_eq!(
+                start.multipliers.dynamics(k),
+                &old_dyn[src[k]][..],
+                "{warm_start:?}: λ_{}",
+                k + 1
+            );
+            assert_eq!(
+                start.multipliers.path(k),
+                &old_path[src[k]][..],
+                "{warm_start:?}: ν_{k}"
+            );
+        }
+        for k in 1..=n {
+            let want = if k < propagated_from {
+                old_x[k + 1].clone()
+            } else {
+                let mut next = vec![0.0; 3];
+                nmpc_runtime::Model::dynamics(
+                    &model,
+                    start.x(k - 1),
+                    start.u(k - 1),
+                    &[],
+                    0.1,
+                    &mut next,
+                );
+                next
+            };
+            assert_eq!(start.x(k), &want[..], "{warm_start:?}: x_{k}");
+        }
+    }
+}
+
+/// The warm start only changes where each solve starts: repeating the penultimate control
+/// gives the closed loop of the standard shift. (Its savings are measured by the
+/// benchmarks: on this loop both take about 70 SQP iterations.)
+#[test]
+fn repeating_the_penultimate_control_solves_the_same_closed_loop() {
+    let run = |warm_start| {
+        let mut sqp = Sqp::new(
+            holonomic(10, 0.1, 0.05),
+            settings(warm_start, SqpMode::Full),
+        )
+        .unwrap();
+        let options = Simulation {
+            max_steps: 200,
+            stop_on_failure: true,
+        };
+        simulate(&mut sqp, &[1.0, -0.6, 1.5], &options, arrived).unwrap()
+    };
+    let (propagate, repeat) = (
+        run(WarmStart::ShiftPropagate),
+        run(WarmStart::ShiftRepeatPenultimate),
+    );
+    assert_eq!(repeat.stop, StopReason::Criterion);
+    assert!(repeat.status.iter().all(|s| *s == SolveStatus::Solved));
+    assert_eq!(repeat.steps(), propagate.steps());
+    for n in 0..=repeat.steps() {
+        for i in 0..3 {
+            assert!((repeat.x(n)[i] - propagate.x(n)[i]).abs() < 1e-6, "x({n})");
+        }
+    }
+}

@@ -37,7 +37,7 @@
 //! backtrack = 0.5
 //! min_step = 1e-6
 //! penalty_factor = 1.5
-//! warm_start = "shift-propagate"   # "shift-duplicate", "previous", "cold"
+//! warm_start = "shift-propagate"   # "shift-repeat-penultimate", "shift-duplicate", "previous", "cold"
 //! mode = "full"          # or "real-time-iteration"
 //!
 //! [example]              # the example binary's closed loop
@@ -379,6 +379,10 @@ fn solver_settings(s: &SolverConfig) -> Result<SqpSettings, ConfigError> {
             &s.warm_start,
             &[
                 ("shift-propagate", WarmStart::ShiftPropagate),
+                (
+                    "shift-repeat-penultimate",
+                    WarmStart::ShiftRepeatPenultimate,
+                ),
                 ("shift-duplicate", WarmStart::ShiftDuplicate),
                 ("previous", WarmStart::Previous),
                 ("cold", WarmStart::Cold),

@@ -40,20 +40,23 @@ impl Default for RunOptions {
     }
 }
 
-/// The SQP settings of the chapter's closed loops: full steps (no line search) and up to
-/// 100 iterations.
+/// The SQP settings of the chapter's closed loops: full steps (no line search), up to 100
+/// iterations, and the warm start [`nmpc::WarmStart::ShiftRepeatPenultimate`].
 ///
 /// With the merit line search and Riccati QP tolerances of 1e-10 (measured before the
 /// default became 1e-9), 7–10 solves of every sinusoid run stall at a stationarity of
-/// 1e-4 to 2e-3 until `max_iter` (near the end of the path, where the bounds v ≥ 0 and θ ≤ 0 are nearly active along
-/// the tail of the horizon); QP tolerances of 1e-12 or full steps remove the stalls. Full
-/// steps, as in a real-time iteration, converge in 2.3–2.8 iterations per warm-started
-/// solve on the sinusoid and in 53–65 from the cold start; the exact Hessian is regularised
-/// by eigenvalue mirroring, which makes the cold start converge only linearly.
+/// 1e-4 to 2e-3 until `max_iter` (near the end of the path, where the bounds v ≥ 0 and
+/// θ ≤ 0 are nearly active along the tail of the horizon); QP tolerances of 1e-12 or full
+/// steps remove the stalls. Full steps, as in a real-time iteration, converge in 2.3–2.8
+/// iterations per warm-started solve on the sinusoid (1.9 with the warm start that keeps
+/// the myopic last control, v = 0, at the end of the horizon) and in 53–65 from the cold
+/// start; the exact Hessian is regularised by eigenvalue mirroring, which makes the cold
+/// start converge only linearly.
 pub fn settings() -> SqpSettings {
     SqpSettings {
         max_iter: 100,
         globalization: nmpc::Globalization::FullStep,
+        warm_start: nmpc::WarmStart::ShiftRepeatPenultimate,
         ..SqpSettings::default()
     }
 }

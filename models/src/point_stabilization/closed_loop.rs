@@ -24,7 +24,9 @@ pub const WHEEL_SPEED_TOLERANCE: f64 = 1e-6;
 pub struct RunOptions {
     /// Step limit (the run stops earlier once ‖x‖ ≤ [`CONVERGENCE_RADIUS`]).
     pub max_steps: usize,
-    /// SQP settings of the closed loop.
+    /// SQP settings of the closed loop (default: [`SqpSettings::default`] with the warm
+    /// start [`nmpc::WarmStart::ShiftRepeatPenultimate`]: the OCP has no terminal cost, so
+    /// its last control is myopic and belongs at the end of the shifted horizon).
     pub settings: SqpSettings,
 }
 
@@ -32,7 +34,10 @@ impl Default for RunOptions {
     fn default() -> Self {
         RunOptions {
             max_steps: 20_000,
-            settings: SqpSettings::default(),
+            settings: SqpSettings {
+                warm_start: nmpc::WarmStart::ShiftRepeatPenultimate,
+                ..SqpSettings::default()
+            },
         }
     }
 }

@@ -5,6 +5,19 @@ use crate::model::Model;
 use crate::ocp::Ocp;
 use crate::qp::QpSolution;
 
+/// How [`Iterate::shift`] fills the stage that enters the horizon.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tail {
+    /// The last control and state are duplicated.
+    Duplicate,
+    /// The last control is duplicated, the last state is `f(x_{N−1}, u_{N−1})`.
+    Propagate,
+    /// The controls become `(u_1, …, u_{N−2}, u_{N−2}, u_{N−1})`: the old last control stays
+    /// last, the penultimate one is repeated, and `x_{N−1}`, `x_N` are propagated (as
+    /// [`Tail::Propagate`] for `N = 1`).
+    RepeatPenultimate,
+}
+
 /// Primal variables and multipliers, in the layouts of [`crate::layout`] and
 /// [`crate::qp`] (signed inequality multipliers).
 #[derive(Clone, Debug, PartialEq)]
@@ -105,12 +118,29 @@ impl Iterate {
     }
 
     /// Moves the primal-dual iterate one stage forward: stage `k` takes stage `k+1`'s
-    /// values; the last control (and its multipliers) are duplicated; the last state is
-    /// `f(x_{N−1}, u_{N−1}, p_{N−1})` if `propagate` and that is finite, else duplicated.
+    /// values, and `tail` fills the stage that enters the horizon (see [`Tail`]).
     /// `scratch` needs `NX` entries.
-    pub fn shift<M: Model>(&mut self, ocp: &Ocp<M>, propagate: bool, scratch: &mut [f64]) {
+    pub fn shift<M: Model>(&mut self, ocp: &Ocp<M>, tail: Tail, scratch: &mut [f64]) {
         let d = ocp.dims();
         let (nx, nz, n) = (d.nx, d.nz(), d.horizon);
+        if tail == Tail::RepeatPenultimate && n >= 2 {
+            // z_0..z_{N−3} ← z_1..z_{N−2} (z_{N−2} stays), then x_{N−2} ← x_{N−1}: the
+            // controls are (u_1, …, u_{N−2}, u_{N−2}, u_{N−1}).
+            shift_blocks(&mut self.w[..(n - 1) * nz], nz);
+            shift_blocks(&mut self.bounds[..(n - 1) * nz], nz);
+            for v in [&mut self.w, &mut self.bounds] {
+                v.copy_within(d.x(n - 1), d.x(n - 2).start);
+                // x_{N−1}'s multipliers (and its state, if the propagation fails) from x_N.
+                v.copy_within(d.x(n), d.x(n - 1).start);
+            }
+            self.propagate(ocp, n - 2, scratch);
+            self.propagate(ocp, n - 1, scratch);
+            // λ_{k+1} belongs to stage k's dynamics: λ_1..λ_{N−2} ← λ_2..λ_{N−1}, λ_{N−1}
+            // and λ_N stay; the path multipliers follow their stages.
+            shift_blocks(&mut self.equality[nx..n * nx], nx);
+            shift_blocks(&mut self.path[..(n - 1) * d.ng], d.ng);
+            return;
+        }
         // Stage blocks z_0..z_{N−2} ← z_1..z_{N−1}, then x_{N−1} ← x_N (u_{N−1} stays).
         shift_blocks(&mut self.w[..n * nz], nz);
         shift_blocks(&mut self.bounds[..n * nz], nz);
@@ -118,23 +148,29 @@ impl Iterate {
         head[(n - 1) * nz..(n - 1) * nz + nx].copy_from_slice(x_n);
         let (head, nu_n) = self.bounds.split_at_mut(n * nz);
         head[(n - 1) * nz..(n - 1) * nz + nx].copy_from_slice(nu_n);
-        if propagate {
-            let z = &self.w[d.z(n - 1)];
-            ocp.model().dynamics(
-                &z[..nx],
-                &z[nx..],
-                ocp.stage_params_of(n - 1),
-                ocp.interval(),
-                scratch,
-            );
-            if scratch.iter().all(|v| v.is_finite()) {
-                self.w[d.x(n)].copy_from_slice(scratch);
-            }
+        if tail != Tail::Duplicate {
+            self.propagate(ocp, n - 1, scratch);
         }
         // λ_1..λ_N belong to the dynamics of stages 0..N−1; λ_0 (the initial condition)
         // is recomputed from stationarity at every evaluation.
         shift_blocks(&mut self.equality[nx..], nx);
         shift_blocks(&mut self.path, d.ng);
+    }
+
+    /// `x_{k+1} = f(x_k, u_k, p_k)` if that is finite (else `x_{k+1}` is left as it is).
+    fn propagate<M: Model>(&mut self, ocp: &Ocp<M>, k: usize, scratch: &mut [f64]) {
+        let d = ocp.dims();
+        let z = &self.w[d.z(k)];
+        ocp.model().dynamics(
+            &z[..d.nx],
+            &z[d.nx..],
+            ocp.stage_params_of(k),
+            ocp.interval(),
+            scratch,
+        );
+        if scratch.iter().all(|v| v.is_finite()) {
+            self.w[d.x(k + 1)].copy_from_slice(scratch);
+        }
     }
 
     /// Zeroes multipliers that belong to absent bound sides (after a shift moved them

@@ -50,7 +50,7 @@ pub use self::settings::{
 
 use self::convexify::{with_diagonal, BlockConvexifier};
 use self::evaluation::{Linearization, Values};
-use self::iterate::{Bounds, Iterate};
+use self::iterate::{Bounds, Iterate, Tail};
 use self::line_search::{backtrack, LineSearch, Trial};
 use crate::layout::OcpDims;
 use crate::model::{Model, Sparsity};
@@ -620,10 +620,16 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         let d = self.dims;
         match (self.phase, self.settings.warm_start) {
             (Phase::Finished, WarmStart::ShiftPropagate) => {
-                self.it.shift(&self.ocp, true, &mut self.state_scratch)
+                self.it
+                    .shift(&self.ocp, Tail::Propagate, &mut self.state_scratch)
+            }
+            (Phase::Finished, WarmStart::ShiftRepeatPenultimate) => {
+                self.it
+                    .shift(&self.ocp, Tail::RepeatPenultimate, &mut self.state_scratch)
             }
             (Phase::Finished, WarmStart::ShiftDuplicate) => {
-                self.it.shift(&self.ocp, false, &mut self.state_scratch)
+                self.it
+                    .shift(&self.ocp, Tail::Duplicate, &mut self.state_scratch)
             }
             (Phase::Finished, WarmStart::Previous) => {}
             _ => match &self.guess {

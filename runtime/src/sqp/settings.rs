@@ -50,6 +50,22 @@ pub enum WarmStart {
     /// duplicates the old last control and the new last state is propagated through the
     /// model (`x_N = f(x_{N−1}, u_{N−1})`). The right choice in closed loop.
     ShiftPropagate,
+    /// Shift one stage, but keep the old last control at the end of the horizon: the
+    /// controls become `(u_1, …, u_{N−2}, u_{N−2}, u_{N−1})` (the penultimate one repeated)
+    /// and `x_{N−1}`, `x_N` are propagated through the model; the multipliers follow their
+    /// stages in the same way.
+    ///
+    /// Without a terminal cost the optimal last control serves only the last stage (it is
+    /// myopic: the path speed of chapter 5 drops to its bound `v = 0`, the holonomic
+    /// robot's last wheel speeds go to zero), and [`WarmStart::ShiftPropagate`] moves it to
+    /// stage `N − 2`, where the next optimum is interior: its first QP has to change
+    /// which bounds are active there. Measured along the benchmark loops (Riccati backend,
+    /// SQP / interior-point iterations per full solve, against `ShiftPropagate`):
+    /// sinusoid 2.69 / 10.68 → 1.93 / 4.34, holonomic 2.04 / 2.88 → 1.40 / 1.90, square
+    /// 2.62 / 17.49 → 2.54 / 14.02; per real-time iteration on the sinusoid 9.09 → 7.44
+    /// interior-point iterations. It is a heuristic: on the Lagrangian arm's transient
+    /// (a nonconvex problem) it led some solves to the 50-iteration limit.
+    ShiftRepeatPenultimate,
     /// Shift one stage; the last state and control are duplicated.
     ShiftDuplicate,
     /// Start from the previous solution as it is (re-solving the same horizon).
