@@ -169,7 +169,9 @@ fn fixed_orientation_equals_the_reduced_model<Q: QpSolver>() {
             (u[0] - v[0]).abs() < 1e-6 && (u[1] - v[1]).abs() < 1e-6,
             "u_{k}"
         );
-        assert!(u[2].abs() < 1e-9, "β_{k} = {}", u[2]);
+        // β is pinned only through ω_{k+1} = ω_k + τβ_k with ω fixed at 0: to the SQP's
+        // primal tolerance 10⁻⁸ in that defect, |β| ≤ 10⁻⁸/τ = 10⁻⁷.
+        assert!(u[2].abs() < 1e-7, "β_{k} = {}", u[2]);
         let x = sol.x(k + 1);
         assert!(
             x[2].abs() < 1e-12 && x[5].abs() < 1e-12,

@@ -8,10 +8,12 @@
 //! `penalty_factor · ‖multipliers‖∞` when it is below that (it never decreases within a
 //! solve). Trial points are clamped to the bounds, as the step finally taken is. A step `α`
 //! is accepted when `φ(w + αΔw) ≤ φ(w) + η α D` (Armijo), allowing
-//! for rounding in `φ` itself.
+//! for rounding in `φ` itself and, in proportion to `α`, for the QP's inexactness (its
+//! duality gap, and `ρ` times the linearised dynamics defect its step leaves).
 
 use std::time::Instant;
 
+use crate::layout::OcpDims;
 use crate::model::Model;
 use crate::ocp::Ocp;
 use crate::qp::QpSolution;
@@ -84,21 +86,22 @@ pub fn backtrack<M: Model>(
     // and asking for more rejects every step.
     let slope = slope.min(0.0);
     let rounding = 1e3 * f64::EPSILON * (1.0 + phi.abs());
+    // The same holds for the QP's feasibility: the step satisfies the linearised dynamics
+    // only to the backend's tolerance, and clamping it to the bounds (below) moves the
+    // fixed variables back by what the QP left, so the step's first-order change of the
+    // merit includes `ρ ‖r‖₁`, `r` the linearised dynamics defect of the step taken.
+    let inexact = qp.gap + *rho * linearized_defect(ocp, it, lin, qp, bounds, x0, trial);
     let mut alpha = 1.0;
     loop {
         // The trial point is the point the SQP would take (`Sqp::solve` clamps the step
         // to the bounds and restores `x_0 = x̂`): the QP keeps bounds only to its
         // tolerance, and a variable fixed by `lower = upper` would otherwise add that
         // tolerance, times `ρ`, to the merit of every trial and stall the search.
-        for ((t, w), s) in trial.w.iter_mut().zip(&it.w).zip(&qp.step) {
-            *t = w + alpha * s;
-        }
-        bounds.clamp(&mut trial.w);
-        trial.w[d.x(0)].copy_from_slice(x0);
+        clamped_trial(&d, it, qp, bounds, x0, alpha, &mut trial.w);
         if trial.values.evaluate(ocp, &trial.w) {
             let (infeasibility, _) = violation(&d, &trial.w, Some(x0), &trial.values, bounds);
             let phi_trial = trial.values.objective() + *rho * infeasibility;
-            if phi_trial <= phi + settings.armijo * alpha * slope + rounding + alpha * qp.gap {
+            if phi_trial <= phi + settings.armijo * alpha * slope + rounding + alpha * inexact {
                 return LineSearch::Accepted(alpha);
             }
         }
@@ -110,4 +113,54 @@ pub fn backtrack<M: Model>(
             return LineSearch::TimedOut;
         }
     }
+}
+
+/// `w + αΔw` clamped to the bounds, with `x_0 = x̂`: the point the SQP takes.
+fn clamped_trial(
+    d: &OcpDims,
+    it: &Iterate,
+    qp: &QpSolution,
+    bounds: &Bounds,
+    x0: &[f64],
+    alpha: f64,
+    out: &mut [f64],
+) {
+    for ((t, w), s) in out.iter_mut().zip(&it.w).zip(&qp.step) {
+        *t = w + alpha * s;
+    }
+    bounds.clamp(out);
+    out[d.x(0)].copy_from_slice(x0);
+}
+
+/// `Σ_k ‖Δx_{k+1} − [A_k B_k] Δz_k − (f_k − x_{k+1})‖₁` for the full step as the SQP
+/// takes it (clamped, [`clamped_trial`] at `α = 1`; `trial.w` is the scratch): zero for
+/// an exact QP solution without clamping, otherwise the linearised dynamics defect that
+/// the step leaves, to first order the growth of `‖c‖₁` along it.
+fn linearized_defect<M: Model>(
+    ocp: &Ocp<M>,
+    it: &Iterate,
+    lin: &Linearization,
+    qp: &QpSolution,
+    bounds: &Bounds,
+    x0: &[f64],
+    trial: &mut Trial,
+) -> f64 {
+    let d = ocp.dims();
+    let (nx, nz) = (d.nx, d.nz());
+    clamped_trial(&d, it, qp, bounds, x0, 1.0, &mut trial.w);
+    let step = |i: usize| trial.w[i] - it.w[i];
+    let mut defect = 0.0;
+    for k in 0..d.horizon {
+        let jac = &lin.dynamics_jacobian[OcpDims::block(k, nx * nz)];
+        let f = &lin.values.dynamics[OcpDims::block(k, nx)];
+        let (z, next) = (d.z(k).start, d.x(k + 1).start);
+        for r in 0..nx {
+            let mut e = step(next + r) - (f[r] - it.w[next + r]);
+            for c in 0..nz {
+                e -= jac[r + c * nx] * step(z + c);
+            }
+            defect += e.abs();
+        }
+    }
+    defect
 }
