@@ -84,10 +84,12 @@ pub struct RiccatiSettings {
     /// iteration limit, while every warm start that converges there takes at most ~60
     /// iterations and almost all fewer than 25.
     pub warm_start_max_iter: u32,
-    /// Smallest slack of a warm start from a real-time iteration's guess
-    /// ([`QpGuess::converged`] false); multipliers start at least at `floor²/s`.
+    /// The floor of a warm start from a real-time iteration's guess
+    /// ([`QpGuess::converged`] false): slacks and multipliers start with `sλ ≥ floor²`,
+    /// slacks at least at `floor` where the guessed multiplier is below it (see
+    /// `Rows::warm_start`).
     pub warm_start_floor: f64,
-    /// Smallest slack of a warm start from a converged guess (full SQP). Such a guess is
+    /// The floor of a warm start from a converged guess (full SQP). Such a guess is
     /// nearly the QP's solution: starting its active slacks and inactive multipliers that
     /// close to zero saves most interior-point iterations. Measured along the benchmark
     /// loops (interior-point iterations per full SQP solve, floor `10⁻²` → `10⁻⁶`):

@@ -425,14 +425,22 @@ impl Rows {
     }
 
     /// Warm start from a guess of the signed multipliers (layout of
-    /// [`crate::qp::QpSolution`]): `s = max(b, floor)`, the distance of `y = 0` from each
-    /// bound (raised so that no iterate starts on the boundary, where an interior-point
-    /// step cannot move), `λ = max(σν, floor²/s)` per side and `η = ν` per equality. The
-    /// lower limit `floor²/s` puts every side whose guessed multiplier is small on the
-    /// same complementarity product `sλ = floor²` (a centred start) instead of giving
-    /// far-away bounds `λ = floor` and thus products up to `floor · b`; measured along the
-    /// benchmark loops this saves 15 % of the interior-point iterations of a full SQP
-    /// solve on the holonomic and arm problems and 4 % on the path-following one. Returns
+    /// [`crate::qp::QpSolution`]): per side `s = max(b, floor²/max(σν, floor))`, the
+    /// distance of `y = 0` from its bound (raised so that no iterate starts on the
+    /// boundary, where an interior-point step cannot move), and `λ = max(σν, floor²/s)`;
+    /// `η = ν` per equality. The limits are symmetric in `s` and `λ`: every side whose
+    /// slack or multiplier is small starts on a complementarity product `sλ ≥ floor²`,
+    /// the same for all (a centred start). An inactive side (small `σν`) gets
+    /// `λ = floor²/s` instead of `λ = floor`, whose products would reach `floor · b`
+    /// (measured along the benchmark loops: 15 % fewer interior-point iterations per full
+    /// SQP solve on the holonomic and arm problems, 4 % on path following); an active side
+    /// (bound reached, `b ≈ 0`) gets `s = floor²/(σν)` instead of `s = floor`, whose
+    /// product `floor · σν` grows with the multiplier (on the square path, whose
+    /// multipliers reach 10³, `μ` started at 3·10⁻³ with a floor of 10⁻⁶). Measured
+    /// against `s = max(b, floor)`: interior-point iterations per full solve, sinusoid
+    /// 4.41 → 2.91, square 14.15 → 11.67; per real-time iteration, sinusoid 7.40 → 4.90,
+    /// square 12.25 → 11.93, Newton–Euler arm 2.23 → 2.35; the other loops within ±0.02.
+    /// Returns
     /// whether the guess had a non-zero multiplier (an all-zero guess carries no scale
     /// information, and the caller should start cold instead).
     pub fn warm_start(
@@ -465,9 +473,10 @@ impl Rows {
                 general(subject)
             };
             informative |= nu != 0.0;
-            let slack = self.side_bound[i].max(floor);
+            let guess = self.side_sign[i] * nu;
+            let slack = self.side_bound[i].max(floor * floor / guess.max(floor));
             self.s[i] = slack;
-            self.lambda[i] = (self.side_sign[i] * nu).max(floor * floor / slack);
+            self.lambda[i] = guess.max(floor * floor / slack);
         }
         informative
     }
