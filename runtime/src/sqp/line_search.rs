@@ -90,7 +90,8 @@ pub fn backtrack<M: Model>(
     // only to the backend's tolerance, and clamping it to the bounds (below) moves the
     // fixed variables back by what the QP left, so the step's first-order change of the
     // merit includes `ρ ‖r‖₁`, `r` the linearised dynamics defect of the step taken.
-    let inexact = qp.gap + *rho * linearized_defect(ocp, it, lin, qp, bounds, x0, trial);
+    // Computed at the first rejection only: most full steps are accepted without it.
+    let mut defect: Option<f64> = None;
     let mut alpha = 1.0;
     loop {
         // The trial point is the point the SQP would take (`Sqp::solve` clamps the step
@@ -101,7 +102,13 @@ pub fn backtrack<M: Model>(
         if trial.values.evaluate(ocp, &trial.w) {
             let (infeasibility, _) = violation(&d, &trial.w, Some(x0), &trial.values, bounds);
             let phi_trial = trial.values.objective() + *rho * infeasibility;
-            if phi_trial <= phi + settings.armijo * alpha * slope + rounding + alpha * inexact {
+            let bound = phi + settings.armijo * alpha * slope + rounding + alpha * qp.gap;
+            if phi_trial <= bound {
+                return LineSearch::Accepted(alpha);
+            }
+            let defect = *defect
+                .get_or_insert_with(|| linearized_defect(ocp, it, lin, qp, bounds, x0, trial));
+            if phi_trial <= bound + alpha * *rho * defect {
                 return LineSearch::Accepted(alpha);
             }
         }
