@@ -10,8 +10,9 @@
 //!
 //! ```text
 //! H_k = ∇²(ℓ_k − λ_{k+1}ᵀ f_k + ν_kᵀ g_k), fixed variables decoupled, convexified per
-//!       component of its pattern unless the backend takes the reduced-Hessian test and
-//!       the QP passes it (`nmpc::sqp::ReducedHessian`),
+//!       component of its pattern, where the backend takes the reduced-Hessian test
+//!       (`nmpc::sqp::ReducedHessian`) only from its first failing stage on (and the
+//!       earlier stages if it still fails),
 //! g = ∇ℓ, [A_k | B_k] = ∂f_k/∂(x, u), r_0 = 0, r_{k+1} = f_k − x_{k+1},
 //! bounds and constraint bounds relative to the iterate.
 //! ```
@@ -267,32 +268,42 @@ pub fn first_qp<M: Model, Q: QpSolver>(
         };
         decouple_fixed(block, m, |i| fixed(k * nz + i));
     }
-    let keep_exact = settings.regularization != Regularization::None
-        && settings.reduced_hessian_test
-        && !Q::CONVEX_BLOCKS_REQUIRED
-        && ReducedHessian::new(&d).is_positive_definite(
-            &hessian,
-            &dynamics_jacobian,
-            fixed,
-            settings.min_eigenvalue,
-        );
     let stage_components = Components::of(&M::LAGRANGIAN_HESSIAN_SPARSITY, nz);
     let terminal_components = Components::of(&M::TERMINAL_LAGRANGIAN_HESSIAN_SPARSITY, nx);
-    if !keep_exact {
-        for k in 0..n {
-            convexify(
-                &mut hessian[OcpDims::block(k, nz * nz)],
-                nz,
-                &stage_components,
-                settings,
-            );
+    // Blocks `k ∈ range` (`k = N`: the terminal one), as the solver convexifies them.
+    let convexify_blocks = |range: std::ops::Range<usize>, hessian: &mut [f64]| {
+        for k in range {
+            if k < n {
+                let block = &mut hessian[OcpDims::block(k, nz * nz)];
+                convexify(block, nz, &stage_components, settings);
+            } else {
+                convexify(
+                    &mut hessian[n * nz * nz..],
+                    nx,
+                    &terminal_components,
+                    settings,
+                );
+            }
         }
-        convexify(
-            &mut hessian[n * nz * nz..],
-            nx,
-            &terminal_components,
-            settings,
-        );
+    };
+    let test = settings.regularization != Regularization::None
+        && settings.reduced_hessian_test
+        && !Q::CONVEX_BLOCKS_REQUIRED;
+    if test {
+        // The reduced-Hessian test: the blocks from the first failing stage on, then the
+        // earlier ones too if it still fails.
+        let mut reduced = ReducedHessian::new(&d);
+        let mut failing = |h: &[f64]| {
+            reduced.failing_stage(h, &dynamics_jacobian, fixed, settings.min_eigenvalue)
+        };
+        if let Some(k) = failing(&hessian) {
+            convexify_blocks(k..n + 1, &mut hessian);
+            if failing(&hessian).is_some() {
+                convexify_blocks(0..k, &mut hessian);
+            }
+        }
+    } else {
+        convexify_blocks(0..n + 1, &mut hessian);
     }
 
     let mut residual = vec![0.0; d.n_equalities()];

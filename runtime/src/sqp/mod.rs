@@ -935,8 +935,14 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
     }
 }
 
-/// Convexifies every Hessian block of `lin` in place, unless `reduced` is given and finds
-/// the QP convex as it stands (see [`reduced_hessian`]).
+/// Convexifies the Hessian blocks of `lin` in place: all of them without `reduced`; with
+/// it (the reduced-Hessian test, see [`reduced_hessian`]) none if the QP is convex as it
+/// stands, else those of the stages from the first one that fails the backward recursion
+/// on, and the earlier ones too only if the test still fails. The QP keeps the exact
+/// curvature wherever the recursion allows it. Measured along the sinusoid loop (full
+/// solves; the first QP after the shift fails the test in about half the solves, mostly
+/// at stages 23–25 of 28), against convexifying every block on failure: see
+/// `benches/RESULTS.md`.
 ///
 /// A variable fixed by equal bounds (`lower = upper`) has its QP step `Δw_i = lower − w_i`
 /// fixed, so its row and column of the block never shape the other variables' steps; they
@@ -972,29 +978,41 @@ fn convexify(
     if s.regularization == Regularization::None {
         return;
     }
-    if let Some(test) = reduced {
-        let fixed = |i: usize| bounds.lower[i] == bounds.upper[i];
-        if test.is_positive_definite(
-            &lin.hessian,
-            &lin.dynamics_jacobian,
-            fixed,
-            s.min_eigenvalue,
-        ) {
-            return;
+    // Blocks `range` of stages `0..N` and the terminal one (`N`).
+    let mut convexify_blocks = |range: std::ops::Range<usize>, h: &mut [f64]| {
+        for k in range.start..range.end.min(d.horizon) {
+            stage.apply(
+                &mut h[OcpDims::block(k, nz2)],
+                s.regularization,
+                s.min_eigenvalue,
+            );
         }
+        if range.end > d.horizon {
+            terminal.apply(
+                &mut h[d.horizon * nz2..],
+                s.regularization,
+                s.min_eigenvalue,
+            );
+        }
+    };
+    let all = 0..d.horizon + 1;
+    let Some(test) = reduced else {
+        convexify_blocks(all, &mut lin.hessian);
+        return;
+    };
+    let fixed = |i: usize| bounds.lower[i] == bounds.upper[i];
+    let mut failing =
+        |h: &[f64]| test.failing_stage(h, &lin.dynamics_jacobian, fixed, s.min_eigenvalue);
+    let Some(k) = failing(&lin.hessian) else {
+        return;
+    };
+    // The stages after `k` passed. Convexifying the blocks from `k` on makes those stages
+    // pass too (see `ReducedHessian::failing_stage`); the earlier ones may then pass with
+    // their exact blocks, else they are convexified as well.
+    convexify_blocks(k..all.end, &mut lin.hessian);
+    if failing(&lin.hessian).is_some() {
+        convexify_blocks(0..k, &mut lin.hessian);
     }
-    for k in 0..d.horizon {
-        stage.apply(
-            &mut lin.hessian[OcpDims::block(k, nz2)],
-            s.regularization,
-            s.min_eigenvalue,
-        );
-    }
-    terminal.apply(
-        &mut lin.hessian[d.horizon * nz2..],
-        s.regularization,
-        s.min_eigenvalue,
-    );
 }
 
 #[cfg(test)]

@@ -76,6 +76,22 @@ impl ReducedHessian {
         fixed: impl Fn(usize) -> bool,
         floor: f64,
     ) -> bool {
+        self.failing_stage(hessian, jacobian, fixed, floor)
+            .is_none()
+    }
+
+    /// [`ReducedHessian::is_positive_definite`], reporting where it fails: `Some(k)` if
+    /// `M_uu,k` is the first control block of the backward recursion that is not positive
+    /// definite (so the stages after `k` pass; the test says nothing about those before).
+    /// Convexifying the blocks `H_k, …, H_N` makes every `P_j`, `j ≥ k`, positive
+    /// semidefinite and those stages pass.
+    pub fn failing_stage(
+        &mut self,
+        hessian: &[f64],
+        jacobian: &[f64],
+        fixed: impl Fn(usize) -> bool,
+        floor: f64,
+    ) -> Option<usize> {
         let d = self.d;
         let (n, nx, nz) = (d.horizon, d.nx, d.nz());
         // The Jacobians are copied only if a fixed control needs its column zeroed.
@@ -103,7 +119,9 @@ impl ReducedHessian {
             }
         }
         let jacobian = if copied { &self.jacobian[..] } else { jacobian };
-        self.recursion.factor(jacobian, Pivots::Require(floor))
+        self.recursion
+            .factor(jacobian, Pivots::Require(floor))
+            .err()
     }
 }
 
@@ -262,5 +280,64 @@ mod tests {
         // NaN fails.
         let hessian = [-2.0, 0.0, 0.0, f64::NAN, 2.0];
         assert!(!test.is_positive_definite(&hessian, &jacobian, |_| false, 1e-8));
+    }
+
+    #[test]
+    fn the_failing_stage_is_where_the_tail_problem_turns_indefinite() {
+        // Oracle: the OCP of stages k..N alone (x_k given) has the reduced Hessian of the
+        // recursion's stages k..N. The reported stage k is the last one (counting from
+        // the end) whose tail problem is indefinite: tail k indefinite, tail k + 1 definite.
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let (mut checked, mut passed) = (0, 0);
+        for trial in 0..400 {
+            let d = dims(2 + trial % 4, 1 + trial % 3, 1 + (trial / 3) % 3);
+            let (n, nx, nz) = (d.horizon, d.nx, d.nz());
+            let shift = 0.5 + 3.0 * rng.next();
+            let (mut hessian, jacobian) = problem(&d, &mut rng, shift);
+            let mut test = ReducedHessian::new(&d);
+            let Some(k) = test.failing_stage(&hessian, &jacobian, |_| false, 0.0) else {
+                passed += 1;
+                continue;
+            };
+            assert!(k < n);
+            let tail = |from: usize| {
+                smallest_reduced_eigenvalue(
+                    &dims(n - from, nx, d.nu),
+                    &hessian[from * nz * nz..],
+                    &jacobian[from * nx * nz..],
+                    &[],
+                )
+            };
+            let (at, after) = (tail(k), if k + 1 < n { tail(k + 1) } else { 1.0 });
+            // Within 10⁻⁶ of zero the factorisation's rounding may decide either way.
+            assert!(
+                at < 1e-6,
+                "trial {trial}: stage {k} reported, tail λ_min = {at}"
+            );
+            assert!(after > -1e-9, "trial {trial}: tail k+1 λ_min = {after}");
+            if at < -1e-9 && after > 1e-6 {
+                checked += 1;
+            }
+            // Definite blocks from k on (here the identity) make stages k..N pass.
+            for j in k..=n {
+                let (start, m) = if j < n {
+                    (j * nz * nz, nz)
+                } else {
+                    (n * nz * nz, nx)
+                };
+                for c in 0..m {
+                    for r in 0..m {
+                        hessian[start + r + c * m] = if r == c { 1.0 } else { 0.0 };
+                    }
+                }
+            }
+            if let Some(j) = test.failing_stage(&hessian, &jacobian, |_| false, 0.0) {
+                assert!(
+                    j < k,
+                    "trial {trial}: stage {j} fails after convexifying from {k}"
+                );
+            }
+        }
+        assert!(checked > 50 && passed > 50, "{checked} / {passed}");
     }
 }

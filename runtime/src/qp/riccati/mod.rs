@@ -209,9 +209,10 @@ impl RiccatiQp {
                 block.copy_from_slice(&self.hessian[hessian_block(&d, k)]);
                 self.rows.add_weights(k, block, ld);
             }
-            if !self
+            if self
                 .recursion
                 .factor(&self.jacobian, Pivots::Regularize(PIVOT_FLOOR))
+                .is_err()
             {
                 return false;
             }

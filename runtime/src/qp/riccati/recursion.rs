@@ -63,7 +63,7 @@ type SolveKernel = fn(&mut Recursion, &[f64], &[f64], &[f64], &mut [f64], &mut [
 /// The recursion's kernels, instantiated for one [`Shape`].
 #[derive(Clone, Copy)]
 struct Kernels {
-    factor: fn(&mut Recursion, &[f64], Pivots) -> bool,
+    factor: fn(&mut Recursion, &[f64], Pivots) -> Result<(), usize>,
     solve: SolveKernel,
 }
 
@@ -107,9 +107,10 @@ impl Recursion {
     }
 
     /// Backward factorisation with the Jacobians `jac` (`N` blocks `NX × NZ`); the blocks
-    /// must hold `H̃_k` (see [`Recursion::block_mut`]). Returns `false` if a control block
-    /// is not positive definite, small pivots treated as `pivots` says (see [`cholesky`]).
-    pub fn factor(&mut self, jac: &[f64], pivots: Pivots) -> bool {
+    /// must hold `H̃_k` (see [`Recursion::block_mut`]). Returns `Err(k)` if stage `k`'s
+    /// control block `M_uu,k` is not positive definite (the stages after `k` passed), small
+    /// pivots treated as `pivots` says (see [`cholesky`]).
+    pub fn factor(&mut self, jac: &[f64], pivots: Pivots) -> Result<(), usize> {
         let factor = self.kernels.factor;
         factor(self, jac, pivots)
     }
@@ -123,7 +124,7 @@ impl Recursion {
 }
 
 /// [`Recursion::factor`] for shape `S`.
-fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> bool {
+fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<(), usize> {
     let shape = S::of(&rec.d);
     let (n, nx, nu, nz) = (rec.d.horizon, shape.nx(), shape.nu(), shape.nz());
     mirror_lower(&mut rec.p[OcpDims::block(n, nx * nx)], nx);
@@ -145,7 +146,7 @@ fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> bool {
         }
         let inverse_diagonal = &mut rec.inverse_diagonal[OcpDims::block(k, nu)];
         if !cholesky(mk, nz, nx, nu, pivots, inverse_diagonal) {
-            return false;
+            return Err(k);
         }
         // Y = L⁻¹ M_ux in the state columns' control rows; P_k = M_xx − YᵀY.
         let (x_cols, u_cols) = mk.split_at_mut(nx * nz);
@@ -168,7 +169,7 @@ fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> bool {
         }
         mirror_lower(p_k, nx);
     }
-    true
+    Ok(())
 }
 
 /// [`Recursion::solve`] for shape `S`.
