@@ -61,8 +61,8 @@ pub enum WarmStart {
     /// stage `N − 2`, where the next optimum is interior: its first QP has to change
     /// which bounds are active there. Measured along the benchmark loops (Riccati backend,
     /// SQP / interior-point iterations per full solve, against `ShiftPropagate`):
-    /// sinusoid 2.69 / 10.68 → 1.93 / 4.34, holonomic 2.04 / 2.88 → 1.40 / 1.90, square
-    /// 2.62 / 17.49 → 2.54 / 14.02; per real-time iteration on the sinusoid 9.09 → 7.44
+    /// sinusoid 2.69 / 10.68 → 1.93 / 4.41, holonomic 2.04 / 2.88 → 1.31 / 1.37, square
+    /// 2.62 / 17.49 → 2.54 / 14.15; per real-time iteration on the sinusoid 9.09 → 7.40
     /// interior-point iterations. It is a heuristic: on the Lagrangian arm's transient
     /// (a nonconvex problem) it led some solves to the 50-iteration limit.
     ShiftRepeatPenultimate,
