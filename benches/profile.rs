@@ -10,8 +10,8 @@
 //! A further argument `rti` profiles one real-time iteration (preparation + feedback) per
 //! recorded state instead of a full solve; `--riccati-tol T` sets the Riccati backend's
 //! `tol_gap` and `tol_feas` to `T` (to measure what the QP tolerance costs in iterations),
-//! `--warm-floor F` its `warm_start_floor` (the smallest slack of a warm start after a
-//! real-time iteration).
+//! `--warm-floor F` its `warm_start_floor` (the floor of a warm start's slacks and
+//! multipliers).
 //!
 //! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
 //! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).

@@ -239,10 +239,4 @@ pub struct QpGuess<'a> {
     pub path: &'a [f64],
     /// Signed terminal constraint multipliers.
     pub terminal: &'a [f64],
-    /// Whether the guess comes from a full SQP solve, iterated to convergence (the previous
-    /// iteration's QP solution, or the previous sample's converged solution shifted),
-    /// rather than from a real-time iteration (one QP step per sample, prepared before the
-    /// state is measured). A backend may then start closer to the boundary of its
-    /// feasible region.
-    pub converged: bool,
 }

@@ -652,7 +652,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
     }
 
     /// Convexifies the Hessian, fills the QP data at the iterate and loads it, with the
-    /// iterate's multipliers as the backend's guess (see [`QpGuess::converged`]). With
+    /// iterate's multipliers as the backend's guess ([`QpGuess`]). With
     /// `with_x0` (full SQP), `r_0 = x̂ − x_0`; without (preparation of a real-time
     /// iteration), `r_0 = 0`.
     fn load_qp(&mut self, with_x0: bool) -> Result<(), QpError> {
@@ -680,7 +680,6 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             bounds: &self.it.bounds,
             path: &self.it.path,
             terminal: &self.it.terminal,
-            converged: with_x0,
         });
         Ok(())
     }

@@ -84,20 +84,22 @@ pub struct RiccatiSettings {
     /// iteration limit, while every warm start that converges there takes at most ~60
     /// iterations and almost all fewer than 25.
     pub warm_start_max_iter: u32,
-    /// The floor of a warm start from a real-time iteration's guess
-    /// ([`QpGuess::converged`] false): slacks and multipliers start with `sλ ≥ floor²`,
-    /// slacks at least at `floor` where the guessed multiplier is below it (see
-    /// `Rows::warm_start`).
+    /// The floor of a warm start: slacks and multipliers start with `sλ ≥ floor²`, slacks
+    /// at least at `floor` where the guessed multiplier is below it, multipliers at least
+    /// at `floor²/s` (see `Rows::warm_start`). A guess from the SQP is nearly the QP's
+    /// solution (the previous iteration's, or the previous sample's shifted): starting
+    /// its active slacks and inactive multipliers that close to zero saves most
+    /// interior-point iterations. Measured along the benchmark loops, floor `10⁻²` →
+    /// `10⁻⁶`, interior-point iterations per full SQP solve (with the lower limit on
+    /// multipliers only): holonomic 4.8 → 2.9, ch. 4 robot 3.1 → 1.7, sinusoid 17.3 →
+    /// 11.8, square 24.6 → 20.0, Newton–Euler arm 3.6 → 2.0, Lagrangian arm 8.1 → 4.1; per
+    /// real-time iteration (with the symmetric limits of `Rows::warm_start`; with the
+    /// multipliers' limit alone `10⁻⁶` had cost iterations there, 12.4 → 18.9 on the
+    /// sinusoid): sinusoid 4.90 → 2.93, square 11.93 → 9.80, holonomic 2.08 → 1.10, ch. 4
+    /// reduced 2.17 → 1.10, ch. 4 robot 2.29 → 1.18, free orientation 2.54 → 1.44,
+    /// Newton–Euler arm 2.35 → 1.42, Lagrangian arm 2.07 → 1.07, with Σ V_N along the
+    /// loops unchanged to 10⁻⁸ relative.
     pub warm_start_floor: f64,
-    /// The floor of a warm start from a converged guess (full SQP). Such a guess is
-    /// nearly the QP's solution: starting its active slacks and inactive multipliers that
-    /// close to zero saves most interior-point iterations. Measured along the benchmark
-    /// loops (interior-point iterations per full SQP solve, floor `10⁻²` → `10⁻⁶`):
-    /// holonomic 4.8 → 2.9, ch. 4 robot 3.1 → 1.7, sinusoid 17.3 → 11.8, square
-    /// 24.6 → 20.0, Newton–Euler arm 3.6 → 2.0, Lagrangian arm 8.1 → 4.1. After one
-    /// real-time iteration the small floor costs iterations instead (sinusoid RTI
-    /// 12.4 → 18.9), hence the two floors.
-    pub warm_start_floor_min: f64,
 }
 
 impl Default for RiccatiSettings {
@@ -110,8 +112,7 @@ impl Default for RiccatiSettings {
             equality_regularization: 1e-9,
             warm_start: true,
             warm_start_max_iter: 30,
-            warm_start_floor: 1e-2,
-            warm_start_floor_min: 1e-6,
+            warm_start_floor: 1e-6,
         }
     }
 }
@@ -412,11 +413,10 @@ impl RiccatiQp {
                 "equality_regularization = {reg} must lie in (0, 1)"
             )));
         }
-        let (floor, min) = (settings.warm_start_floor, settings.warm_start_floor_min);
-        if !(floor.is_finite() && floor > 0.0 && min.is_finite() && min > 0.0) {
+        let floor = settings.warm_start_floor;
+        if !(floor.is_finite() && floor > 0.0) {
             return Err(QpError(format!(
-                "warm_start_floor = {floor} and warm_start_floor_min = {min} must be finite \
-                 and positive"
+                "warm_start_floor = {floor} must be finite and positive"
             )));
         }
         if !(settings.step_fraction > 0.0 && settings.step_fraction < 1.0) {
@@ -550,11 +550,7 @@ impl QpSolver for RiccatiQp {
             guess.bounds,
             guess.path,
             guess.terminal,
-            if guess.converged {
-                self.settings.warm_start_floor_min
-            } else {
-                self.settings.warm_start_floor
-            },
+            self.settings.warm_start_floor,
         );
         self.warm = informative && guess.equality.iter().all(|v| v.is_finite());
         if self.warm {
