@@ -438,11 +438,12 @@ impl Rows {
     /// product `floor · σν` grows with the multiplier (on the square path, whose
     /// multipliers reach 10³, `μ` started at 3·10⁻³ with a floor of 10⁻⁶). Measured
     /// against `s = max(b, floor)`: interior-point iterations per full solve, sinusoid
-    /// 4.41 → 2.91, square 14.15 → 11.67; per real-time iteration, sinusoid 7.40 → 4.90,
-    /// square 12.25 → 11.93, Newton–Euler arm 2.23 → 2.35; the other loops within ±0.02.
-    /// Returns
-    /// whether the guess had a non-zero multiplier (an all-zero guess carries no scale
-    /// information, and the caller should start cold instead).
+    /// 4.41 → 2.91, square 14.15 → 11.67; per real-time iteration (then with a floor of
+    /// 10⁻²), sinusoid 7.40 → 4.90, square 12.25 → 11.93, Newton–Euler arm 2.23 → 2.35; the
+    /// other loops within ±0.02. It is also what lets the real-time iteration use the
+    /// small floor (see `RiccatiSettings::warm_start_floor`). Returns whether the guess
+    /// had a non-zero multiplier (an all-zero guess carries no scale information, and the
+    /// caller should start cold instead).
     pub fn warm_start(
         &mut self,
         bounds: &[f64],
