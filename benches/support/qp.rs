@@ -290,18 +290,13 @@ pub fn first_qp<M: Model, Q: QpSolver>(
         && settings.reduced_hessian_test
         && !Q::CONVEX_BLOCKS_REQUIRED;
     if test {
-        // The reduced-Hessian test: the blocks from the first failing stage on, then the
-        // earlier ones too if it still fails.
-        let mut reduced = ReducedHessian::new(&d);
-        let mut failing = |h: &[f64]| {
-            reduced.failing_stage(h, &dynamics_jacobian, fixed, settings.min_eigenvalue)
-        };
-        if let Some(k) = failing(&hessian) {
-            convexify_blocks(k..n + 1, &mut hessian);
-            if failing(&hessian).is_some() {
-                convexify_blocks(0..k, &mut hessian);
-            }
-        }
+        ReducedHessian::new(&d).convexify_where_needed(
+            &mut hessian,
+            &dynamics_jacobian,
+            fixed,
+            settings.min_eigenvalue,
+            convexify_blocks,
+        );
     } else {
         convexify_blocks(0..n + 1, &mut hessian);
     }

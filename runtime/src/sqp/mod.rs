@@ -964,15 +964,14 @@ fn convexify(
 ) {
     let nz = d.nz();
     let nz2 = nz * nz;
+    let fixed = |i: usize| bounds.lower[i] == bounds.upper[i];
     for k in 0..d.horizon {
-        let offset = k * nz;
         decouple_fixed(&mut lin.hessian[OcpDims::block(k, nz2)], nz, |i| {
-            bounds.lower[offset + i] == bounds.upper[offset + i]
+            fixed(k * nz + i)
         });
     }
-    let offset = d.horizon * nz;
     decouple_fixed(&mut lin.hessian[d.horizon * nz2..], d.nx, |i| {
-        bounds.lower[offset + i] == bounds.upper[offset + i]
+        fixed(d.horizon * nz + i)
     });
     if s.regularization == Regularization::None {
         return;
@@ -994,23 +993,15 @@ fn convexify(
             );
         }
     };
-    let all = 0..d.horizon + 1;
-    let Some(test) = reduced else {
-        convexify_blocks(all, &mut lin.hessian);
-        return;
-    };
-    let fixed = |i: usize| bounds.lower[i] == bounds.upper[i];
-    let mut failing =
-        |h: &[f64]| test.failing_stage(h, &lin.dynamics_jacobian, fixed, s.min_eigenvalue);
-    let Some(k) = failing(&lin.hessian) else {
-        return;
-    };
-    // The stages after `k` passed. Convexifying the blocks from `k` on makes those stages
-    // pass too (see `ReducedHessian::failing_stage`); the earlier ones may then pass with
-    // their exact blocks, else they are convexified as well.
-    convexify_blocks(k..all.end, &mut lin.hessian);
-    if failing(&lin.hessian).is_some() {
-        convexify_blocks(0..k, &mut lin.hessian);
+    match reduced {
+        Some(test) => test.convexify_where_needed(
+            &mut lin.hessian,
+            &lin.dynamics_jacobian,
+            fixed,
+            s.min_eigenvalue,
+            convexify_blocks,
+        ),
+        None => convexify_blocks(0..d.horizon + 1, &mut lin.hessian),
     }
 }
 

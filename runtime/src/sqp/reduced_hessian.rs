@@ -80,6 +80,32 @@ impl ReducedHessian {
             .is_none()
     }
 
+    /// Makes the QP convex on its dynamics where the test says it is not, keeping the
+    /// exact blocks wherever it can: nothing if the test passes, else `convexify(k..N + 1,
+    /// hessian)` from its [failing stage](ReducedHessian::failing_stage) `k` on (block
+    /// `N` is the terminal one), and `convexify(0..k, hessian)` too if the test still
+    /// fails. `convexify(range, hessian)` must make the blocks in `range` positive
+    /// definite; the arguments are those of [`ReducedHessian::is_positive_definite`].
+    pub fn convexify_where_needed(
+        &mut self,
+        hessian: &mut [f64],
+        jacobian: &[f64],
+        fixed: impl Fn(usize) -> bool,
+        floor: f64,
+        mut convexify: impl FnMut(std::ops::Range<usize>, &mut [f64]),
+    ) {
+        let Some(k) = self.failing_stage(hessian, jacobian, &fixed, floor) else {
+            return;
+        };
+        convexify(k..self.d.horizon + 1, hessian);
+        if self
+            .failing_stage(hessian, jacobian, &fixed, floor)
+            .is_some()
+        {
+            convexify(0..k, hessian);
+        }
+    }
+
     /// [`ReducedHessian::is_positive_definite`], reporting where it fails: `Some(k)` if
     /// `M_uu,k` is the first control block of the backward recursion that is not positive
     /// definite (so the stages after `k` pass; the test says nothing about those before).
