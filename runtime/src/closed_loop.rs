@@ -11,7 +11,11 @@
 //! preparation of the next step runs right after the control is applied (timed
 //! separately, as it would overlap with the plant's motion on a real system).
 
-use std::time::{Duration, Instant};
+use crate::prelude::*;
+
+use core::time::Duration;
+
+use crate::clock::Instant;
 
 use crate::layout::OcpDims;
 use crate::model::Model;
@@ -239,7 +243,7 @@ pub fn simulate_with_update<M: Model, Q: QpSolver>(
             record.stop = StopReason::SolverFailure;
             return Ok(record);
         }
-        std::mem::swap(&mut x, &mut next);
+        core::mem::swap(&mut x, &mut next);
     }
     if stop(options.max_steps, &x) {
         record.stop = StopReason::Criterion;

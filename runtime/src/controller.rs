@@ -13,8 +13,10 @@
 //! solver's buffers are sized by [`Controller::new`]); bad input is an `Err`, never a
 //! panic, and a solve that does not converge is not an error but a [`SolveStatus`].
 
-use std::fmt;
-use std::time::Duration;
+use crate::prelude::*;
+
+use core::fmt;
+use core::time::Duration;
 
 use crate::model::{Model, TimeDomain};
 use crate::ocp::{BoundKind, Ocp, OcpError};
@@ -173,6 +175,14 @@ pub enum ControllerError {
         /// The length passed.
         got: usize,
     },
+    /// The parameters passed to [`Controller::step_with_stage_params`] are not `N + 1`
+    /// blocks of `NP`.
+    StageParamsLength {
+        /// `(N + 1)·NP`.
+        expected: usize,
+        /// The length passed.
+        got: usize,
+    },
 }
 
 impl fmt::Display for ControllerError {
@@ -185,11 +195,16 @@ impl fmt::Display for ControllerError {
                 f,
                 "invalid input: the control buffer needs {expected} entries, got {got}"
             ),
+            ControllerError::StageParamsLength { expected, got } => write!(
+                f,
+                "invalid input: the stage parameters need (N + 1)·NP = {expected} entries, \
+                 got {got}"
+            ),
         }
     }
 }
 
-impl std::error::Error for ControllerError {}
+impl core::error::Error for ControllerError {}
 
 impl From<OcpError> for ControllerError {
     fn from(e: OcpError) -> Self {
@@ -248,13 +263,57 @@ impl<M: Model, Q: QpSolver> Controller<M, Q> {
         params: &[f64],
         u: &mut [f64],
     ) -> Result<StepReport, ControllerError> {
-        if u.len() != M::NU {
-            return Err(ControllerError::ControlLength {
-                expected: M::NU,
-                got: u.len(),
+        Self::check_control(u)?;
+        self.sqp.set_params(params)?;
+        self.solve_into(x, u)
+    }
+
+    /// [`Controller::step`] with parameters that differ between the stages (a reference
+    /// that moves along the horizon, a path's local approximations): `stage_params` holds
+    /// `p_0, p_1, …, p_N` one after the other, `NP` each (`p_N` is the terminal stage's).
+    /// Allocation-free; on `Err` nothing was solved and neither the parameters nor `u`
+    /// changed.
+    pub fn step_with_stage_params(
+        &mut self,
+        x: &[f64],
+        stage_params: &[f64],
+        u: &mut [f64],
+    ) -> Result<StepReport, ControllerError> {
+        Self::check_control(u)?;
+        let stages = self.sqp.ocp().horizon() + 1;
+        if stage_params.len() != stages * M::NP {
+            return Err(ControllerError::StageParamsLength {
+                expected: stages * M::NP,
+                got: stage_params.len(),
             });
         }
-        self.sqp.set_params(params)?;
+        if let Some(index) = stage_params.iter().position(|v| !v.is_finite()) {
+            return Err(ControllerError::Ocp(OcpError::NotFinite {
+                what: "stage parameters",
+                index,
+                value: stage_params[index],
+            }));
+        }
+        for k in 0..stages {
+            self.sqp
+                .set_stage_params(k, &stage_params[k * M::NP..(k + 1) * M::NP])?;
+        }
+        self.solve_into(x, u)
+    }
+
+    fn check_control(u: &[f64]) -> Result<(), ControllerError> {
+        if u.len() == M::NU {
+            Ok(())
+        } else {
+            Err(ControllerError::ControlLength {
+                expected: M::NU,
+                got: u.len(),
+            })
+        }
+    }
+
+    /// Solves from `x` with the parameters set and writes `u*(0)` to `u`.
+    fn solve_into(&mut self, x: &[f64], u: &mut [f64]) -> Result<StepReport, ControllerError> {
         let sol = self.sqp.solve(x)?;
         u.copy_from_slice(sol.u(0));
         Ok(StepReport {

@@ -11,7 +11,7 @@
 //! indexed "per variable" (iterate, step, gradient, bounds, bound multipliers) uses this
 //! layout, so that stage `k`'s slices can be handed to the model kernels without copying.
 
-use std::ops::Range;
+use core::ops::Range;
 
 use crate::model::Model;
 

@@ -18,6 +18,12 @@
 //! [`Sqp::new`], is the Riccati backend; without the `clarabel` feature no proc-macro crate
 //! is anywhere in the runtime's dependency tree.
 //!
+//! Without its default feature `std` the runtime is `#![no_std]` (it needs `alloc`, used
+//! when a solver is built and never during a solve): `f64`'s elementary functions then come
+//! from libm ([`special::FloatMath`]) and there is no clock ([`clock`]: timings are zero and
+//! time limits are refused). The Riccati backend, [`Controller`] and the closed loop work
+//! either way; `clarabel`, `serde` and `certificates` imply `std`.
+//!
 //!
 //! ```
 //! # use nmpc_runtime::*;
@@ -62,10 +68,16 @@
 //! assert!(record.value_function.windows(2).all(|v| v[1] < v[0]));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+#![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
+
+extern crate alloc;
+
+mod prelude;
 
 #[cfg(feature = "certificates")]
 pub mod certificates;
+pub mod clock;
 pub mod closed_loop;
 pub mod controller;
 pub mod layout;
@@ -97,9 +109,10 @@ pub use sqp::{
     SqpSettings, WarmStart,
 };
 
-/// Special functions called by generated kernels (`sinc` and its derivatives).
+/// Special functions called by generated kernels (`sinc` and its derivatives), and
+/// [`FloatMath`](special::FloatMath), `f64`'s elementary functions with or without `std`.
 pub mod special {
-    pub use nmpc_special::{sign, sinc, sinc_d1, sinc_d2, sinc_d3, step};
+    pub use nmpc_special::{sign, sinc, sinc_d1, sinc_d2, sinc_d3, step, FloatMath};
 }
 
 pub use special::sinc;

@@ -1,5 +1,8 @@
 //! Small dense linear algebra on caller-provided buffers (no allocation).
 
+#[allow(unused_imports)] // only `FloatMath`, unused where `std` is linked
+use crate::prelude::*;
+
 /// Maximum implicit-QL iterations per eigenvalue (it typically needs one to three).
 const MAX_QL_ITERATIONS: usize = 64;
 
@@ -521,7 +524,7 @@ mod tests {
         ] {
             // Exact for these arguments up to a rounding of the result.
             let want = if a == 1e300 {
-                1e300 * std::f64::consts::SQRT_2
+                1e300 * core::f64::consts::SQRT_2
             } else {
                 f64::sqrt(a * a + b * b).max(a.abs())
             };

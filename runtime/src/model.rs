@@ -347,6 +347,7 @@ pub trait Model {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::prelude::*;
 
     #[test]
     fn dense_symmetric_pattern_is_the_upper_triangle() {

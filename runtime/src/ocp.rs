@@ -33,7 +33,9 @@
 //! stage), zero by default. They may be changed between solves with
 //! [`Ocp::set_stage_params`] (or the same method on the solver) without rebuilding anything.
 
-use std::fmt;
+use crate::prelude::*;
+
+use core::fmt;
 
 use crate::layout::OcpDims;
 use crate::model::{Model, TimeDomain};
@@ -151,7 +153,7 @@ impl fmt::Display for OcpError {
     }
 }
 
-impl std::error::Error for OcpError {}
+impl core::error::Error for OcpError {}
 
 /// Which bounds [`Ocp::set_bounds`] and [`crate::Sqp::set_bounds`] replace (on every stage
 /// they exist on).
@@ -342,7 +344,7 @@ impl<M: Model> Ocp<M> {
     pub(crate) fn bound_layout(
         &self,
         kind: BoundKind,
-    ) -> (&'static str, std::ops::Range<usize>, usize) {
+    ) -> (&'static str, core::ops::Range<usize>, usize) {
         let d = self.dims;
         match kind {
             BoundKind::State => ("state bounds", 1..d.horizon + 1, d.nx),

@@ -1,7 +1,9 @@
 //! What a solve returns: status, value function, trajectories, multipliers, statistics.
 
-use std::fmt;
-use std::time::Duration;
+use crate::prelude::*;
+
+use core::fmt;
+use core::time::Duration;
 
 use crate::layout::OcpDims;
 
@@ -137,7 +139,7 @@ impl fmt::Display for SolveError {
     }
 }
 
-impl std::error::Error for SolveError {}
+impl core::error::Error for SolveError {}
 
 /// Infinity norms of the KKT conditions of the OCP at the returned iterate.
 ///

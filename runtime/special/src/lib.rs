@@ -6,9 +6,19 @@
 //! ([`sinc_d1`], [`sinc_d2`], [`sinc_d3`]) instead of with the quotient rule, whose
 //! result would be `0/0` at the singular point.
 //!
-//! This crate has no dependencies: the compile-time engine uses it for constant folding
-//! and the runtime re-exports it for the generated code.
+//! The compile-time engine uses it for constant folding and the runtime re-exports it for
+//! the generated code. It also holds [`FloatMath`], the elementary functions (`sin`,
+//! `sqrt`, …) that generated code and the solver call, from `std` or, without the cargo
+//! feature `std` (on by default), from [`libm`]: the crate is `no_std` then, as are the
+//! runtime and an exported controller built without their `std` features.
+#![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
+
+mod float_math;
+
+pub use float_math::FloatMath;
+#[allow(unused_imports)] // with `std`, `f64`'s inherent methods are chosen instead
+use float_math::FloatMath as _;
 
 /// Below this magnitude the functions use their Taylor series, above it the closed form.
 ///

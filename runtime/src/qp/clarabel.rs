@@ -21,7 +21,9 @@
 //! iteration, like clarabel's own `time_limit`), because changing `time_limit` would need a
 //! full settings update, which allocates.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use crate::prelude::*;
+
+use core::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -154,8 +156,8 @@ pub struct ClarabelQp {
     updates: u64,
 }
 
-impl std::fmt::Debug for ClarabelQp {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Debug for ClarabelQp {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("ClarabelQp")
             .field("variables", &self.q_values.len())
             .field("rows", &self.b_values.len())

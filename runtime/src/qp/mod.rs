@@ -25,11 +25,13 @@
 //! multiplier `ν_i`: positive when the upper side is active (`b_i` = upper bound),
 //! negative when the lower side is. Stationarity then reads `HΔ + g + Eᵀλ + Σ_i ν_i a_i = 0`.
 
+use crate::prelude::*;
+
 #[cfg(feature = "clarabel")]
 pub mod clarabel;
 pub mod riccati;
 
-use std::time::Instant;
+use crate::clock::Instant;
 
 #[cfg(feature = "clarabel")]
 pub use self::clarabel::{ClarabelQp, ClarabelSettings};
@@ -172,13 +174,13 @@ pub enum QpStatus {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct QpError(pub String);
 
-impl std::fmt::Display for QpError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Display for QpError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(f, "QP backend: {}", self.0)
     }
 }
 
-impl std::error::Error for QpError {}
+impl core::error::Error for QpError {}
 
 /// A solver for the stage-structured QP.
 ///
@@ -189,7 +191,7 @@ impl std::error::Error for QpError {}
 /// `update`, `update_initial_residual` and `solve`.
 pub trait QpSolver: Sized {
     /// Backend settings.
-    type Settings: Clone + Default + std::fmt::Debug;
+    type Settings: Clone + Default + core::fmt::Debug;
 
     /// Whether the backend needs every Hessian block positive semidefinite (a general
     /// convex solver), or solves any QP whose reduced Hessian on the set of its dynamics is

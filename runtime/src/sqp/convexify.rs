@@ -8,6 +8,8 @@
 //! *component closure* of the model's pattern — which is therefore the pattern the QP
 //! reserves — and makes the eigen-decompositions smaller.
 
+use crate::prelude::*;
+
 use super::settings::Regularization;
 use crate::linalg::{is_positive_definite, symmetric_eigen};
 use crate::model::Sparsity;

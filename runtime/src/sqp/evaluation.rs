@@ -1,5 +1,7 @@
 //! Model evaluations along the horizon: one fused kernel call per stage.
 
+use crate::prelude::*;
+
 use crate::layout::OcpDims;
 use crate::model::{Model, StageDerivatives, TerminalDerivatives};
 use crate::ocp::Ocp;

@@ -29,6 +29,8 @@
 //! (clamped to the bounds) leaves (`α · defect` on `θ`): near a solution the remaining
 //! decreases are of that order, and asking for more rejects every step.
 
+use crate::prelude::*;
+
 /// IPOPT's `γ_θ`.
 const GAMMA_THETA: f64 = 1e-5;
 /// IPOPT's `γ_φ`.

@@ -2,7 +2,7 @@
 //! strategy adds a variant to [`Globalization`], its state to [`Globalizer`] and an arm to
 //! [`Globalizer::search`].
 
-use std::time::Instant;
+use crate::clock::Instant;
 
 use crate::model::Model;
 use crate::ocp::Ocp;
@@ -67,7 +67,7 @@ impl Globalizer {
         trial: &mut Trial,
         deadline: Option<Instant>,
     ) -> LineSearch {
-        let first = std::mem::replace(&mut self.first, false);
+        let first = core::mem::replace(&mut self.first, false);
         match step.settings.globalization {
             Globalization::FullStep => LineSearch::Accepted(1.0),
             Globalization::MeritLineSearch => backtrack(

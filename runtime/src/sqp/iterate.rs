@@ -1,5 +1,7 @@
 //! The primal-dual iterate and its initialisation (cold start, shifted warm start).
 
+use crate::prelude::*;
+
 use crate::layout::OcpDims;
 use crate::model::Model;
 use crate::ocp::Ocp;

@@ -11,7 +11,9 @@
 //! for rounding in `φ` itself and, in proportion to `α`, for the QP's inexactness (its
 //! duality gap, and `ρ` times the linearised dynamics defect its step leaves).
 
-use std::time::Instant;
+use crate::prelude::*;
+
+use crate::clock::Instant;
 
 use crate::layout::OcpDims;
 use crate::model::Model;

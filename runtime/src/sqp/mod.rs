@@ -31,6 +31,8 @@
 //! Every buffer is sized in [`Sqp::new`]; solving allocates nothing itself (the clarabel
 //! backend allocates a little inside its solve, see the allocation test).
 
+use crate::prelude::*;
+
 mod convexify;
 mod evaluation;
 mod filter;
@@ -41,8 +43,8 @@ mod line_search;
 mod reduced_hessian;
 mod settings;
 
-use std::fmt;
-use std::time::Instant;
+use crate::clock::Instant;
+use core::fmt;
 
 pub use self::convexify::{decouple_fixed, Components};
 pub use self::reduced_hessian::ReducedHessian;
@@ -98,7 +100,7 @@ impl fmt::Display for SetupError {
     }
 }
 
-impl std::error::Error for SetupError {}
+impl core::error::Error for SetupError {}
 
 impl From<SettingsError> for SetupError {
     fn from(e: SettingsError) -> Self {
@@ -1036,7 +1038,7 @@ fn convexify(
         return;
     }
     // Blocks `range` of stages `0..N` and the terminal one (`N`).
-    let mut convexify_blocks = |range: std::ops::Range<usize>, h: &mut [f64]| {
+    let mut convexify_blocks = |range: core::ops::Range<usize>, h: &mut [f64]| {
         for k in range.start..range.end.min(d.horizon) {
             stage.apply(
                 &mut h[OcpDims::block(k, nz2)],

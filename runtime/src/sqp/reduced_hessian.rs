@@ -25,6 +25,8 @@
 //! `M_k` are left out of the test. A state fixed by equal bounds is kept free, which can
 //! only make the test stricter.
 
+use crate::prelude::*;
+
 use crate::layout::OcpDims;
 use crate::model::Model;
 use crate::qp::riccati::recursion::{Pivots, Recursion};
@@ -92,7 +94,7 @@ impl ReducedHessian {
         jacobian: &[f64],
         fixed: impl Fn(usize) -> bool,
         floor: f64,
-        mut convexify: impl FnMut(std::ops::Range<usize>, &mut [f64]),
+        mut convexify: impl FnMut(core::ops::Range<usize>, &mut [f64]),
     ) {
         let Some(k) = self.failing_stage(hessian, jacobian, &fixed, floor) else {
             return;

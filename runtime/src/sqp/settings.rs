@@ -1,7 +1,7 @@
 //! Settings of the SQP solver.
 
-use std::fmt;
-use std::time::Duration;
+use core::fmt;
+use core::time::Duration;
 
 /// Which Hessian the QP subproblems use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -202,7 +202,7 @@ impl Default for SqpSettings {
 /// `Option<Duration>` as an optional number of milliseconds (finite and positive).
 #[cfg(feature = "serde")]
 mod milliseconds {
-    use std::time::Duration;
+    use core::time::Duration;
 
     use serde::{de::Error, Deserialize, Deserializer, Serializer};
 
@@ -241,12 +241,13 @@ impl fmt::Display for SettingsError {
     }
 }
 
-impl std::error::Error for SettingsError {}
+impl core::error::Error for SettingsError {}
 
 impl SqpSettings {
     /// Checks every field: tolerances finite and positive, `armijo ∈ (0, ½)`,
     /// `backtrack ∈ (0, 1)`, `min_step ∈ (0, 1]`, `penalty_factor ≥ 1` and finite,
-    /// `min_eigenvalue ≥ 0` and finite, `damping ≥ 0` and finite, `max_time` non-zero.
+    /// `min_eigenvalue ≥ 0` and finite, `damping ≥ 0` and finite, `max_time` non-zero, and
+    /// set only where there is a clock (the `std` feature).
     pub fn validate(&self) -> Result<(), SettingsError> {
         let fail = |field, requirement| Err(SettingsError { field, requirement });
         for (field, v) in [
@@ -278,6 +279,12 @@ impl SqpSettings {
         }
         if self.max_time == Some(Duration::ZERO) {
             return fail("max_time", "must be positive (use None for no limit)");
+        }
+        if self.max_time.is_some() && !crate::clock::HAS_CLOCK {
+            return fail(
+                "max_time",
+                "needs a clock: this build of nmpc-runtime has no `std` feature (use max_iter)",
+            );
         }
         Ok(())
     }

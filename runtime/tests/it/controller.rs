@@ -256,3 +256,89 @@ fn bounds_change_at_run_time_within_the_structure_fixed_at_set_up() {
         "{e}"
     );
 }
+
+/// `u*(0)` of the unconstrained tracking problem `min Σ_{k<N} (x_k − p_k)ᵀQ(x_k − p_k) +
+/// u_kᵀRu_k + (x_N − p_N)ᵀP(x_N − p_N)`, `x⁺ = Ax + Bu`, condensed: `x_k = A^k x_0 +
+/// Σ_{j<k} A^{k−1−j} B u_j = c_k + G_k U`, so the cost is a quadratic in `U` whose
+/// minimiser solves `(Σ G_kᵀ W_k G_k + blkdiag R) U = −Σ G_kᵀ W_k (c_k − p_k)`.
+fn condensed_tracking_first_control(m: &Lq, refs: &[[f64; 3]], x0: &[f64]) -> DVector<f64> {
+    let n = refs.len() - 1;
+    let a = DMatrix::from_fn(3, 3, |i, j| m.a[i][j]);
+    let b = DMatrix::from_fn(3, 2, |i, j| m.b[i][j]);
+    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    let mut g = DVector::<f64>::zeros(2 * n);
+    for k in 0..n {
+        for i in 0..2 {
+            h[(2 * k + i, 2 * k + i)] += 2.0 * m.r[i];
+        }
+    }
+    let mut c = DVector::from_column_slice(x0);
+    let mut gk = DMatrix::<f64>::zeros(3, 2 * n);
+    for (k, p) in refs.iter().enumerate() {
+        let w = if k < n {
+            DMatrix::from_fn(3, 3, |i, j| m.q[i][j])
+        } else {
+            DMatrix::from_fn(3, 3, |i, j| m.p[i][j])
+        };
+        let e = &c - DVector::from_column_slice(p);
+        h += 2.0 * gk.transpose() * &w * &gk;
+        g += 2.0 * gk.transpose() * &w * e;
+        if k < n {
+            c = &a * c;
+            gk = &a * gk;
+            gk.view_mut((0, 2 * k), (3, 2)).copy_from(&b);
+        }
+    }
+    let u = h.lu().solve(&(-g)).unwrap();
+    u.rows(0, 2).into_owned()
+}
+
+#[test]
+fn stage_parameters_set_a_reference_that_moves_along_the_horizon() {
+    let m = Lq::default();
+    let horizon = 8;
+    let mut controller = Controller::<Lq, RiccatiQp>::new(m.clone(), &config(horizon)).unwrap();
+    // A reference that moves: p_k = (0.1 k, −0.05 k, sin k).
+    let refs: Vec<[f64; 3]> = (0..=horizon)
+        .map(|k| {
+            let k = k as f64;
+            [0.1 * k, -0.05 * k, k.sin()]
+        })
+        .collect();
+    let flat: Vec<f64> = refs.iter().flatten().copied().collect();
+    let x = [0.3, -0.2, 0.1];
+    let mut u = [0.0; 2];
+    let report = controller
+        .step_with_stage_params(&x, &flat, &mut u)
+        .unwrap();
+    assert_eq!(report.status, SolveStatus::Solved);
+    let want = condensed_tracking_first_control(&m, &refs, &x);
+    for i in 0..2 {
+        assert!((u[i] - want[i]).abs() < 1e-8, "{u:?} vs {want}");
+    }
+    // A constant reference is not the same problem (the test can fail).
+    let constant = condensed_tracking_first_control(&m, &vec![[0.0; 3]; horizon + 1], &x);
+    assert!((constant[0] - want[0]).abs() > 1e-3);
+
+    // Bad input changes nothing: the next step solves the same problem as before.
+    let mut unchanged = [7.0; 2];
+    assert_eq!(
+        controller.step_with_stage_params(&x, &flat[1..], &mut unchanged),
+        Err(ControllerError::StageParamsLength {
+            expected: 3 * (horizon + 1),
+            got: 3 * (horizon + 1) - 1
+        })
+    );
+    let mut poisoned = flat.clone();
+    poisoned[7] = f64::NAN;
+    assert!(matches!(
+        controller.step_with_stage_params(&x, &poisoned, &mut unchanged),
+        Err(ControllerError::Ocp(OcpError::NotFinite { index: 7, .. }))
+    ));
+    assert_eq!(unchanged, [7.0; 2]);
+    let mut again = [0.0; 2];
+    controller
+        .step_with_stage_params(&x, &flat, &mut again)
+        .unwrap();
+    assert!((again[0] - u[0]).abs() < 1e-10 && (again[1] - u[1]).abs() < 1e-10);
+}

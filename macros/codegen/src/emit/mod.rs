@@ -124,6 +124,11 @@ pub fn model_items(generated: &Generated, krate: &Path) -> TokenStream {
         }
     });
     quote! {
+        // `f64`'s `sin`, `sqrt`, … for the kernels and the model's own code when the runtime
+        // is built without `std` (then from libm); with `std` the inherent methods win.
+        #[allow(unused_imports)]
+        use #krate::special::FloatMath as _;
+
         #[doc = #doc]
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
         pub struct Model;

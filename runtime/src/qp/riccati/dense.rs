@@ -5,6 +5,9 @@
 //! compiler can drop the bounds checks; a BLAS would spend more on its call overhead than
 //! on the arithmetic.
 
+#[allow(unused_imports)] // only `FloatMath`, unused where `std` is linked
+use crate::prelude::*;
+
 /// `Σ a_i b_i` over the length of `a` (`b` may be longer).
 ///
 /// The sum starts from the first product rather than from `0.0`: the addition `0.0 + x`

@@ -31,12 +31,14 @@
 //! (`Eᵀπ + Σ a (Σσλ + η) ≈ 0`, `rᵀπ + bᵀλ + eᵀη < 0`), a heuristic rather than clarabel's
 //! homogeneous embedding. Bounds count as equal only when they are equal as numbers.
 
+use crate::prelude::*;
+
 mod dense;
 pub(crate) mod recursion;
 mod rows;
 pub(crate) mod shape;
 
-use std::time::Instant;
+use crate::clock::Instant;
 
 use self::recursion::{Pivots, Recursion, PIVOT_FLOOR};
 use self::rows::{norm_inf, Rows, Step};
@@ -166,7 +168,7 @@ impl Residuals {
     }
 }
 
-fn hessian_block(d: &OcpDims, k: usize) -> std::ops::Range<usize> {
+fn hessian_block(d: &OcpDims, k: usize) -> core::ops::Range<usize> {
     let nz2 = d.nz() * d.nz();
     if k < d.horizon {
         OcpDims::block(k, nz2)

@@ -27,6 +27,8 @@
 //! `NX²·NZ` (for `P_{k+1} J_k`, less with structural zeros of `J_k`) `+ NX·NZ²/2 + NU³/6 +
 //! NU²·NX/2 + NX²·NU/2` multiply-adds.
 
+use crate::prelude::*;
+
 pub use super::dense::Pivots;
 use super::dense::{add_times, add_transpose_times, axpy, cholesky, dot, mirror_lower, mul, Lower};
 use super::shape::Shape;
@@ -67,8 +69,8 @@ struct Kernels {
     solve: SolveKernel,
 }
 
-impl std::fmt::Debug for Kernels {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Debug for Kernels {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str("Kernels")
     }
 }

@@ -36,7 +36,9 @@
 //! general rows keep per-row values `aᵀy`. Sides are listed box sides first; the lists are
 //! rebuilt (without allocating) whenever the values change which rows are equalities.
 
-use std::ops::Range;
+use crate::prelude::*;
+
+use core::ops::Range;
 
 use super::dense::{axpy, dot};
 use crate::layout::OcpDims;
@@ -404,7 +406,7 @@ impl Rows {
     /// into the positive orthant (by `1 − min` if its minimum is not positive).
     pub fn finish_start(&mut self, y: &[f64]) {
         let m = self.sides;
-        let mut value = std::mem::take(&mut self.value);
+        let mut value = core::mem::take(&mut self.value);
         self.values(y, &mut value);
         for i in 0..m {
             let s = self.side_bound[i] - self.side_sign[i] * self.side_lhs(i, y, &value);
@@ -488,7 +490,7 @@ impl Rows {
     /// the same passes (sums in index order, so that `μ` is the number [`Rows::mu`]
     /// computes).
     pub fn residuals(&mut self, y: &[f64], r_d: &mut [f64]) -> RowResiduals {
-        let mut value = std::mem::take(&mut self.value);
+        let mut value = core::mem::take(&mut self.value);
         self.values(y, &mut value);
         self.multiplier.fill(0.0);
         let (e, eb) = (self.equalities, self.box_equalities);
@@ -670,7 +672,7 @@ impl Rows {
     /// Recovers `Δs = −r_i − σaᵀΔy`, `Δλ = (−r_c − λΔs)/s` and `Δη = (aᵀΔy + r_q)/δ` from
     /// the primal direction, and in the same pass the step limit of [`Rows::max_step`].
     pub fn recover(&mut self, dy: &[f64]) {
-        let mut step_value = std::mem::take(&mut self.step_value);
+        let mut step_value = core::mem::take(&mut self.step_value);
         self.values(dy, &mut step_value);
         let (m, mb) = (self.sides, self.box_sides);
         // The limits of the slacks and of the multipliers, each a running minimum.

@@ -9,7 +9,7 @@
 //! There is one implementation of each kernel, instantiated once per model that uses the
 //! backend.
 
-use std::marker::PhantomData;
+use core::marker::PhantomData;
 
 use crate::layout::OcpDims;
 use crate::model::Model;

@@ -179,7 +179,12 @@ fn a_controller_step_does_not_allocate() {
         controller
             .set_bounds(nmpc_runtime::BoundKind::Path, &[-lim; 4], &[lim; 4])
             .unwrap();
-        let report = controller.step(&x, &[], &mut u).unwrap();
+        // Steps with one parameter vector and with one per stage (none here: NP = 0).
+        let report = if n % 3 == 0 {
+            controller.step_with_stage_params(&x, &[], &mut u).unwrap()
+        } else {
+            controller.step(&x, &[], &mut u).unwrap()
+        };
         assert!(report.status.has_iterate(), "{:?}", report.status);
         model.dynamics(&x, &u, &[], 0.0, &mut next);
         x = next;
