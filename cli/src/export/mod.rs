@@ -101,9 +101,12 @@ pub fn run(args: &ExportArgs) -> CliResult<String> {
     s.push_str(&format!("({})\n", e.formatted));
     s.push_str(&format!(
         "build and run it with:\n  cd {0} && cargo run --release --example closed_loop\n\
+         its C library (c/, header in c/include/):\n  \
+         cd {0} && cargo build --release -p {1}-c\n\
          or from Python (in a virtual environment):\n  \
          pip install {0} && python {0}/examples/closed_loop.py\n",
-        e.dir.display()
+        e.dir.display(),
+        e.package
     ));
     Ok(s)
 }
@@ -195,13 +198,14 @@ pub fn export(args: &ExportArgs) -> CliResult<Exported> {
         &files::model_rs(&inputs, &read.module_source, &read.generated_source),
     )?;
     write("src/controller.rs", &files::controller_rs(&inputs))?;
-    write("src/ffi.rs", &files::ffi_rs(&inputs))?;
+    write("examples/closed_loop.rs", &files::example_rs(&inputs))?;
+    write("c/Cargo.toml", &files::c_cargo_toml(&inputs))?;
+    write("c/src/lib.rs", &files::ffi_rs(&inputs))?;
     write(
-        &format!("include/{}_controller.h", read.module),
+        &format!("c/include/{}_controller.h", read.module),
         &files::c_header(&inputs),
     )?;
-    write("examples/closed_loop.rs", &files::example_rs(&inputs))?;
-    write("examples/c/closed_loop.c", &files::c_example(&inputs))?;
+    write("c/examples/closed_loop.c", &files::c_example(&inputs))?;
     write("pyproject.toml", &python::pyproject_toml(&inputs))?;
     write("python/Cargo.toml", &python::cargo_toml(&inputs))?;
     write("python/src/lib.rs", &python::lib_rs(&inputs))?;

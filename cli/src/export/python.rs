@@ -345,31 +345,26 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
                 let mut state = [0.0; NX];
                 read(x, "x", &mut state)?;
                 let p = read_params(params)?;
-                let mut u = [0.0; NU];
-                // The solve runs without the GIL; the mutex serialises steps of one
-                // controller from several threads.
-                let result = py.detach(|| match self.inner.lock() {
-                    Ok(mut c) => Some(c.step(&state, &p, &mut u)),
-                    Err(_) => None,
-                });
-                let r = result
-                    .ok_or_else(|| {
-                        PyRuntimeError::new_err(
-                            "a previous step panicked (a bug): call reset() before stepping again",
-                        )
-                    })?
-                    .map_err(error)?;
-                let report = StepReport {
-                    status: status_member(py, r.status)?,
-                    objective: r.objective,
-                    iterations: r.iterations,
-                    qp_iterations: r.qp_iterations,
-                    stationarity: r.residuals.stationarity,
-                    primal_feasibility: r.residuals.primal_feasibility,
-                    complementarity: r.residuals.complementarity,
-                    solve_time: r.solve_time.as_secs_f64(),
-                };
-                Ok((array(py, &u)?, report))
+                self.solve(py, |c, u| c.step(&state, &p, u))
+            }
+
+            /// One MPC step with parameters that differ between the stages:
+            /// `stage_params` holds p_0, …, p_N one after the other ((N + 1)·NP numbers, N
+            /// the horizon); otherwise as `step`.
+            fn step_stages<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                stage_params: &Bound<'py, PyAny>,
+            ) -> PyResult<(Bound<'py, PyAny>, StepReport)> {
+                let mut state = [0.0; NX];
+                read(x, "x", &mut state)?;
+                let p: Vec<f64> = stage_params.extract().map_err(|e| {
+                    PyTypeError::new_err(format!(
+                        "stage_params must be a sequence of (N + 1)·NP numbers: {e}"
+                    ))
+                })?;
+                self.solve(py, |c, u| c.step_with_stage_params(&state, &p, u))
             }
 
             /// Replaces the bounds of one kind (`"state"`, `"control"`, `"path"` or
@@ -424,6 +419,44 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
 
             fn __repr__(&self) -> String {
                 format!("{MODULE}.Controller(NX={NX}, NU={NU}, NP={NP})")
+            }
+        }
+
+        impl Controller {
+            /// Runs `step` on the controller without the GIL (the mutex serialises steps of
+            /// one controller from several threads) and converts its result.
+            fn solve<'py>(
+                &self,
+                py: Python<'py>,
+                step: impl FnOnce(
+                        &mut #krate::Controller,
+                        &mut [f64],
+                    ) -> Result<#krate::nmpc_runtime::StepReport, ControllerError>
+                    + Send,
+            ) -> PyResult<(Bound<'py, PyAny>, StepReport)> {
+                let mut u = [0.0; NU];
+                let result = py.detach(|| match self.inner.lock() {
+                    Ok(mut c) => Some(step(&mut c, &mut u)),
+                    Err(_) => None,
+                });
+                let r = result
+                    .ok_or_else(|| {
+                        PyRuntimeError::new_err(
+                            "a previous step panicked (a bug): call reset() before stepping again",
+                        )
+                    })?
+                    .map_err(error)?;
+                let report = StepReport {
+                    status: status_member(py, r.status)?,
+                    objective: r.objective,
+                    iterations: r.iterations,
+                    qp_iterations: r.qp_iterations,
+                    stationarity: r.residuals.stationarity,
+                    primal_feasibility: r.residuals.primal_feasibility,
+                    complementarity: r.residuals.complementarity,
+                    solve_time: r.solve_time.as_secs_f64(),
+                };
+                Ok((array(py, &u)?, report))
             }
         }
 
@@ -582,6 +615,12 @@ class Controller:
         numbers; None: PARAMS). Returns u*(0) (NU numbers) and the report. Raises
         ValueError for a wrong length or a non-finite entry, TypeError for a non-numeric
         one; a solve that does not converge is reported in report.status."""
+    def step_stages(
+        self, x: _Vector, stage_params: _Vector
+    ) -> Tuple[npt.NDArray[np.float64], StepReport]:
+        """One MPC step with parameters that differ between the stages: stage_params holds
+        p_0, ..., p_N one after the other ((N + 1) * NP numbers, N the horizon); otherwise
+        as step."""
     def set_bounds(
         self,
         kind: Literal["state", "control", "path", "terminal"],

@@ -98,7 +98,7 @@ pub(crate) fn run(cmd: &mut Command) -> String {
 }
 
 /// The numbers between `key = [` and the next `]` of an example line.
-fn array_after(line: &str, key: &str) -> Vec<f64> {
+pub(crate) fn array_after(line: &str, key: &str) -> Vec<f64> {
     let start = line.find(&format!("{key} = [")).unwrap() + key.len() + 4;
     let end = start + line[start..].find(']').unwrap();
     line[start..end]
@@ -197,16 +197,24 @@ fn c_compiler() -> Command {
     Command::new(std::env::var_os("CC").unwrap_or_else(|| "cc".into()))
 }
 
-/// Compiles `source` (relative to the exported crate `dir`) against the crate's header and
-/// static library (built by [`export_build_run`] in `target/tmp/export/<name>-target`),
-/// runs it and returns its standard output.
+/// Builds the exported crate's C package (`c/`, in the target directory of
+/// [`export_build_run`], `target/tmp/export/<name>-target`), compiles `source` (relative to
+/// the exported crate `dir`) against its header and static library `lib<lib>.a`, runs it and
+/// returns its standard output.
 fn build_and_run_c(dir: &Path, name: &str, source: &Path, lib: &str) -> String {
     let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("export");
+    let target = base.join(format!("{name}-target"));
+    run(cargo()
+        .current_dir(dir.join("c"))
+        .env("CARGO_TARGET_DIR", &target)
+        .env("CARGO_PROFILE_DEV_DEBUG", "line-tables-only")
+        .args(["build", "--offline"])
+        .args(["--config", r#"profile.dev.package."*".opt-level = 0"#]));
     let exe = base.join(format!(
         "{name}-{}",
         source.file_stem().unwrap().to_str().unwrap()
     ));
-    let archive = base.join(format!("{name}-target/debug/lib{lib}.a"));
+    let archive = target.join(format!("debug/lib{lib}.a"));
     run(c_compiler()
         .current_dir(dir)
         .args([
@@ -215,7 +223,7 @@ fn build_and_run_c(dir: &Path, name: &str, source: &Path, lib: &str) -> String {
             "-Wextra",
             "-Werror",
             "-pedantic",
-            "-Iinclude",
+            "-Ic/include",
         ])
         .arg(source)
         .arg(&archive)
@@ -288,6 +296,90 @@ int main(void) {
 }
 "#;
 
+/// A controller from a TOML text, against the holonomic export (`@TOML@`: its
+/// controller.toml; `@TOML3@`: the same with horizon 3): the same text steps exactly as the
+/// built-in configuration, another horizon steps differently, and bad texts are refused
+/// with a code and a reason; and `_step_stages` with equal stages steps as `_step`.
+const C_TOML_TEST: &str = r#"
+#include <stdio.h>
+#include <string.h>
+#include "holonomic_controller.h"
+
+#define CHECK(cond) do { if (!(cond)) { printf("FAILED: %s (line %d): %s\n", #cond, __LINE__, message); return 1; } } while (0)
+
+static const char *TOML = @TOML@;
+static const char *TOML3 = @TOML3@;
+static const char *WRONG_BACKEND = @WRONG_BACKEND@;
+static const char *SHORT_PARAMS = @SHORT_PARAMS@;
+
+int main(void) {
+    int32_t error = -1;
+    char message[512] = "untouched";
+    holonomic_controller *a = holonomic_controller_new(&error);
+    CHECK(a != NULL && error == HOLONOMIC_CONTROLLER_OK);
+    holonomic_controller *b = holonomic_controller_new_from_toml(TOML, message, sizeof message, &error);
+    CHECK(b != NULL && error == HOLONOMIC_CONTROLLER_OK && message[0] == 0);
+    holonomic_controller *c = holonomic_controller_new_from_toml(TOML3, NULL, 0, &error);
+    CHECK(c != NULL && error == HOLONOMIC_CONTROLLER_OK);
+    double x[3] = {1.0, -0.5, 0.3};
+    double p[7] = {0.025, 1.0, 1.0, 2.0, 0.05, 0.05, 0.1};
+    double ua[3], ub[3], uc[3];
+    for (int n = 0; n < 3; n++) {
+        CHECK(holonomic_controller_step(a, x, p, ua, NULL) == HOLONOMIC_CONTROLLER_OK);
+        CHECK(holonomic_controller_step(b, x, p, ub, NULL) == HOLONOMIC_CONTROLLER_OK);
+        CHECK(holonomic_controller_step(c, x, p, uc, NULL) == HOLONOMIC_CONTROLLER_OK);
+        CHECK(memcmp(ua, ub, sizeof ua) == 0);
+        CHECK(ua[0] != uc[0] || ua[1] != uc[1] || ua[2] != uc[2]);
+        x[0] *= 0.5;
+    }
+    /* Parameters per stage, all equal: the same step as with one parameter vector. */
+    double stages[(HOLONOMIC_CONTROLLER_HORIZON + 1) * 7];
+    for (int k = 0; k <= HOLONOMIC_CONTROLLER_HORIZON; k++) {
+        memcpy(stages + 7 * k, p, sizeof p);
+    }
+    double us[3];
+    CHECK(holonomic_controller_step(a, x, p, ua, NULL) == HOLONOMIC_CONTROLLER_OK);
+    CHECK(holonomic_controller_step_stages(b, x, stages, sizeof stages / sizeof stages[0], us, NULL)
+          == HOLONOMIC_CONTROLLER_OK);
+    CHECK(memcmp(ua, us, sizeof ua) == 0);
+    CHECK(holonomic_controller_step_stages(b, x, stages, 5, us, NULL)
+          == HOLONOMIC_CONTROLLER_INVALID_INPUT);
+    CHECK(holonomic_controller_new_from_toml("horizon = [", message, sizeof message, &error) == NULL);
+    CHECK(error == HOLONOMIC_CONTROLLER_INVALID_CONFIG && strlen(message) > 0);
+    CHECK(holonomic_controller_new_from_toml("horizon = 2\nspeed = 1\n", message, sizeof message, &error) == NULL);
+    CHECK(error == HOLONOMIC_CONTROLLER_INVALID_CONFIG && strstr(message, "speed") != NULL);
+    CHECK(holonomic_controller_new_from_toml(WRONG_BACKEND, message, sizeof message, &error) == NULL);
+    CHECK(error == HOLONOMIC_CONTROLLER_INVALID_CONFIG && strstr(message, "riccati") != NULL);
+    CHECK(holonomic_controller_new_from_toml(SHORT_PARAMS, message, sizeof message, &error) == NULL);
+    CHECK(error == HOLONOMIC_CONTROLLER_SETUP_FAILED && strlen(message) > 0);
+    CHECK(holonomic_controller_new_from_toml(NULL, message, sizeof message, &error) == NULL);
+    CHECK(error == HOLONOMIC_CONTROLLER_NULL_POINTER);
+    /* A short buffer holds the start of the reason, NUL-terminated. */
+    CHECK(holonomic_controller_new_from_toml("horizon = [", message, 4, &error) == NULL);
+    CHECK(strlen(message) == 3);
+    holonomic_controller_free(a);
+    holonomic_controller_free(b);
+    holonomic_controller_free(c);
+    printf("ok\n");
+    return 0;
+}
+"#;
+
+/// `text` as a C string literal.
+fn c_string_literal(text: &str) -> String {
+    let mut out = String::from("\"");
+    for ch in text.chars() {
+        match ch {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n\"\n    \""),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
 /// Asserts that the example's lines match the macro path's states and controls to 1e-12
 /// (and report the status `Solved`, spelled `solved` in the example's language).
 pub(crate) fn assert_matches(lines: &[String], reference: &[(Vec<f64>, Vec<f64>)], solved: &str) {
@@ -307,14 +399,16 @@ pub(crate) fn assert_matches(lines: &[String], reference: &[(Vec<f64>, Vec<f64>)
     assert!(reference[0].1.iter().any(|u| u.abs() > 0.1));
 }
 
-/// Asserts that the exported crate in `dir` depends on `nmpc-runtime` only and that no part
-/// of nmpc's compile-time side is in its dependency tree (normal and build edges). Proc-macro
-/// crates (and syn, quote, proc-macro2) may appear only below `nmpc-runtime → through`, or
-/// nowhere when `through` is `None`.
+/// Asserts that the exported crate in `dir` (package `holonomic-controller`) depends on
+/// `nmpc-runtime` only and that no part of nmpc's compile-time side is in its dependency
+/// tree (normal and build edges). Proc-macro crates (and syn, quote, proc-macro2) may appear
+/// only below `nmpc-runtime → through`, or nowhere when `through` is `None`.
 fn assert_runtime_only_tree(dir: &Path, through: Option<&str>) {
     let tree = run(cargo().current_dir(dir).args([
         "tree",
         "--offline",
+        "-p",
+        "holonomic-controller",
         "-e",
         "normal,build",
         "--prefix",
@@ -418,8 +512,8 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
     let c_lines: Vec<String> = build_and_run_c(
         &dir,
         "thesis-holonomic",
-        Path::new("examples/c/closed_loop.c"),
-        "holonomic_controller",
+        Path::new("c/examples/closed_loop.c"),
+        "holonomic_controller_c",
     )
     .lines()
     .map(str::to_string)
@@ -431,7 +525,36 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
         &dir,
         "thesis-holonomic",
         Path::new("errors_test.c"),
-        "holonomic_controller",
+        "holonomic_controller_c",
+    );
+    assert_eq!(out.trim(), "ok");
+
+    // And a controller from the configuration's text.
+    let toml = std::fs::read_to_string(dir.join("controller.toml")).unwrap();
+    let replaced = |from: &str, to: &str| {
+        assert!(toml.contains(from), "{from} in {toml}");
+        c_string_literal(&toml.replace(from, to))
+    };
+    let program = C_TOML_TEST
+        .replace("@TOML@", &c_string_literal(&toml))
+        .replace("@TOML3@", &replaced("horizon = 2\n", "horizon = 3\n"))
+        .replace(
+            "@WRONG_BACKEND@",
+            &replaced("qp = \"riccati\"", "qp = \"clarabel\""),
+        )
+        .replace(
+            "@SHORT_PARAMS@",
+            &replaced(
+                "params = [0.025, 1.0, 1.0, 2.0, 0.05, 0.05, 0.1]",
+                "params = [1.0]",
+            ),
+        );
+    std::fs::write(dir.join("toml_test.c"), program).unwrap();
+    let out = build_and_run_c(
+        &dir,
+        "thesis-holonomic",
+        Path::new("toml_test.c"),
+        "holonomic_controller_c",
     );
     assert_eq!(out.trim(), "ok");
 }
@@ -450,10 +573,11 @@ fn exported_controller_builds_offline_and_matches_the_macro_path() {
         "src/lib.rs",
         "src/holonomic.rs",
         "src/controller.rs",
-        "src/ffi.rs",
-        "include/holonomic_controller.h",
         "examples/closed_loop.rs",
-        "examples/c/closed_loop.c",
+        "c/Cargo.toml",
+        "c/src/lib.rs",
+        "c/include/holonomic_controller.h",
+        "c/examples/closed_loop.c",
         "pyproject.toml",
         "python/Cargo.toml",
         "python/Cargo.lock",

@@ -89,6 +89,21 @@ raises(ValueError, "dt is -0.1: it must be finite and positive", hc.model_dynami
 c.reset()
 assert c.step(x)[0].tolist() == u.tolist()
 
+# Parameters per stage: equal stages step as one vector; other ones differently; bad ones
+# are a ValueError that changes nothing.
+c.reset()
+stages = np.tile(np.array(hc.PARAMS), hc.HORIZON + 1)
+assert c.step_stages(x, stages)[0].tolist() == u.tolist()
+slow = stages.copy()
+slow[0::7] = 0.05  # a longer sampling time tau on every stage
+c.reset()
+assert c.step_stages(x, list(slow))[0].tolist() != u.tolist()
+raises(ValueError, "stage parameters need (N + 1)·NP = 21 entries, got 20", c.step_stages, x, stages[1:])
+raises(ValueError, "stage parameters: entry 0 is NaN", c.step_stages, x, np.full(21, math.nan))
+raises(TypeError, "stage_params must be a sequence", c.step_stages, x, "abc")
+c.reset()
+assert c.step(x)[0].tolist() == u.tolist()
+
 # Bounds at run time: the wheel speeds limited to 0.5 rad/s make the control small; the
 # finiteness pattern is fixed, and a failed update changes nothing.
 raises(ValueError, "kind must be", c.set_bounds, "wheels", [0.0] * 4, [0.0] * 4)

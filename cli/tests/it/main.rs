@@ -7,4 +7,5 @@ mod certify;
 mod demo;
 mod export;
 mod export_errors;
+mod export_no_std;
 mod export_python;
