@@ -1117,8 +1117,14 @@ pub fn c_example(i: &Inputs<'_>) -> String {
     format!(
         r#"/* Closed loop of the exported controller through its C ABI, with the model as plant:
  * the same loop and the same lines as examples/closed_loop.rs (numbers with 17 significant
- * digits, which identify a double exactly). Build: see ../README.md. */
+ * digits, which identify a double exactly). Build: see ../README.md.
+ * `--bench R` runs the loop R times instead and prints the median and worst time of a step
+ * call and of its part outside the solver, as the Rust and Python examples do. */
+#define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
 
 #include "{p}.h"
 
@@ -1136,12 +1142,76 @@ static void print_array(const char *name, const double *v, int n) {{
     printf("]");
 }}
 
-int main(void) {{
+static double now_seconds(void) {{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}}
+
+static int compare_doubles(const void *a, const void *b) {{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}}
+
+/* The loop `repeats` times, timing every step call (microseconds). */
+static int bench({p} *controller, int repeats) {{
+    int count = repeats * STEPS;
+    double *call = malloc(sizeof(double) * (size_t)count);
+    double *outside = malloc(sizeof(double) * (size_t)count);
+    if (call == NULL || outside == NULL || count <= 0) {{
+        fprintf(stderr, "nothing to time, or no memory\n");
+        free(call);
+        free(outside);
+        return 1;
+    }}
+    double x[{u}_NX], u[{u}_NU > 0 ? {u}_NU : 1], next[{u}_NX];
+    int k = 0;
+    for (int r = 0; r < repeats; r++) {{
+        {p}_reset(controller);
+        for (int i = 0; i < {u}_NX; i++) {{
+            x[i] = X0[i];
+        }}
+        for (int n = 0; n < STEPS; n++) {{
+            {p}_step_report report;
+            double start = now_seconds();
+            int32_t error = {p}_step(controller, x, PARAMS, u, &report);
+            double seconds = now_seconds() - start;
+            if (error != {u}_OK) {{
+                fprintf(stderr, "step failed: error %d\n", (int)error);
+                free(call);
+                free(outside);
+                return 1;
+            }}
+            call[k] = 1e6 * seconds;
+            outside[k] = 1e6 * (seconds - report.solve_time);
+            k++;
+            {p}_model_dynamics(x, u, PARAMS, DT, next);
+            for (int i = 0; i < {u}_NX; i++) {{
+                x[i] = next[i];
+            }}
+        }}
+    }}
+    qsort(call, (size_t)count, sizeof(double), compare_doubles);
+    qsort(outside, (size_t)count, sizeof(double), compare_doubles);
+    printf("bench c: %d steps; step median %.3f us, worst %.3f us; outside the solver median "
+           "%.3f us, worst %.3f us\n",
+           count, call[count / 2], call[count - 1], outside[count / 2], outside[count - 1]);
+    free(call);
+    free(outside);
+    return 0;
+}}
+
+int main(int argc, char **argv) {{
     int32_t error = 0;
     {p} *controller = {p}_new(&error);
     if (controller == NULL) {{
         fprintf(stderr, "cannot build the controller: error %d\n", (int)error);
         return 1;
+    }}
+    if (argc == 3 && strcmp(argv[1], "--bench") == 0) {{
+        int status = bench(controller, atoi(argv[2]));
+        {p}_free(controller);
+        return status;
     }}
     double x[{u}_NX], u[{u}_NU > 0 ? {u}_NU : 1], next[{u}_NX];
     for (int i = 0; i < {u}_NX; i++) {{
@@ -1186,12 +1256,24 @@ pub fn example_rs(i: &Inputs<'_>) -> String {
         //! One line per step, `step n: x = [...] u = [...] V = v status = s`, with every
         //! number printed in its shortest exact (round-trip) form so that other programs
         //! can compare them bit for bit.
+        //!
+        //! `--bench R` runs the loop R times instead (the controller reset before each) and
+        //! prints the median and worst time of a `step` call, and of the part of it spent
+        //! outside the solver (the call's time minus the solve time the report gives), as
+        //! the C and Python examples do: their difference is each language's overhead.
+
+        use std::time::Instant;
 
         use #krate::controller::{EXAMPLE_STEPS, EXAMPLE_X0, PARAMS};
         use #krate::{config, controller, Model, NU, NX};
         use nmpc_runtime::Model as _;
 
         fn main() -> Result<(), Box<dyn std::error::Error>> {
+            let args: Vec<String> = std::env::args().collect();
+            if args.get(1).map(String::as_str) == Some("--bench") {
+                let repeats = args.get(2).and_then(|r| r.parse().ok()).ok_or("--bench R: R runs")?;
+                return bench(repeats);
+            }
             let dt = config().dt;
             let mut controller = controller()?;
             let mut x = EXAMPLE_X0;
@@ -1208,6 +1290,44 @@ pub fn example_rs(i: &Inputs<'_>) -> String {
             }
             println!("final: x = {x:?}");
             Ok(())
+        }
+
+        /// The loop `repeats` times, timing every `step` call (see the crate docs).
+        fn bench(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
+            let dt = config().dt;
+            if repeats == 0 || EXAMPLE_STEPS == 0 {
+                return Err("nothing to time: R and example.steps must be positive".into());
+            }
+            let mut controller = controller()?;
+            let (mut call, mut outside) = (Vec::new(), Vec::new());
+            for _ in 0..repeats {
+                controller.reset();
+                let mut x = EXAMPLE_X0;
+                let mut u = [0.0; NU];
+                for _ in 0..EXAMPLE_STEPS {
+                    let start = Instant::now();
+                    let report = controller.step(&x, &PARAMS, &mut u)?;
+                    let seconds = start.elapsed().as_secs_f64();
+                    call.push(seconds * 1e6);
+                    outside.push((seconds - report.solve_time.as_secs_f64()) * 1e6);
+                    let mut next = [0.0; NX];
+                    Model.dynamics(&x, &u, &PARAMS, dt, &mut next);
+                    x = next;
+                }
+            }
+            let (cm, cw) = median_and_worst(&mut call);
+            let (om, ow) = median_and_worst(&mut outside);
+            println!(
+                "bench rust: {} steps; step median {cm:.3} us, worst {cw:.3} us; outside the \
+                 solver median {om:.3} us, worst {ow:.3} us",
+                call.len()
+            );
+            Ok(())
+        }
+
+        fn median_and_worst(v: &mut [f64]) -> (f64, f64) {
+            v.sort_by(f64::total_cmp);
+            (v[v.len() / 2], v[v.len() - 1])
         }
     })
 }

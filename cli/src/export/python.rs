@@ -659,11 +659,49 @@ pub fn example_py(i: &Inputs<'_>) -> String {
         r#""""Closed loop of the exported controller from Python, with the model as plant: from
 EXAMPLE_X0, EXAMPLE_STEPS times, measure the state, compute the control, apply it. The
 same loop and the same lines as examples/closed_loop.rs (every number in its shortest
-round-trip form). Install the package first: `pip install .` in the crate's directory."""
+round-trip form). Install the package first: `pip install .` in the crate's directory.
+
+`--bench R` runs the loop R times instead and prints the median and worst time of a step
+call and of its part outside the solver, as the Rust and C examples do."""
+
+import sys
+import time
+from typing import List, Tuple
 
 import numpy as np
 
 import {module} as mpc
+
+
+def median_and_worst(v: List[float]) -> Tuple[float, float]:
+    v.sort()
+    return v[len(v) // 2], v[-1]
+
+
+def bench(repeats: int) -> None:
+    """The loop `repeats` times, timing every step call (microseconds)."""
+    if repeats <= 0 or mpc.EXAMPLE_STEPS <= 0:
+        raise SystemExit("nothing to time: R and example.steps must be positive")
+    controller = mpc.Controller()
+    params = np.array(mpc.PARAMS)
+    call: List[float] = []
+    outside: List[float] = []
+    for _ in range(repeats):
+        controller.reset()
+        x = np.array(mpc.EXAMPLE_X0)
+        for _ in range(mpc.EXAMPLE_STEPS):
+            start = time.perf_counter()
+            u, report = controller.step(x, params)
+            seconds = time.perf_counter() - start
+            call.append(1e6 * seconds)
+            outside.append(1e6 * (seconds - report.solve_time))
+            x = mpc.model_dynamics(x, u, params, mpc.DT)
+    cm, cw = median_and_worst(call)
+    om, ow = median_and_worst(outside)
+    print(
+        f"bench python: {{len(call)}} steps; step median {{cm:.3f}} us, worst {{cw:.3f}} us; "
+        f"outside the solver median {{om:.3f}} us, worst {{ow:.3f}} us"
+    )
 
 
 def main() -> None:
@@ -680,7 +718,10 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) == 3 and sys.argv[1] == "--bench":
+        bench(int(sys.argv[2]))
+    else:
+        main()
 "#
     )
 }

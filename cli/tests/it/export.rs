@@ -163,6 +163,26 @@ fn export_build_run(name: &str, model: &Path, config: &str) -> (PathBuf, Vec<Str
     (dir, step_lines(&output))
 }
 
+/// Checks an example's `--bench` line, `bench <language>: <n> steps; step median a us,
+/// worst b us; outside the solver median c us, worst d us`: `n` steps, and
+/// `0 ≤ c ≤ a ≤ b`, `c ≤ d` (the part outside the solver is part of the call). Says nothing
+/// of the times themselves (benchmarks judge those, not tests).
+pub(crate) fn assert_bench_line(output: &str, language: &str, steps: usize) {
+    let prefix = format!("bench {language}: {steps} steps; step median ");
+    let line = output
+        .lines()
+        .find(|l| l.starts_with(&prefix))
+        .unwrap_or_else(|| panic!("no `{prefix}` line in:\n{output}"));
+    let numbers: Vec<f64> = line[prefix.len()..]
+        .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let [a, b, c, d] = numbers[..] else {
+        panic!("four times expected in {line}");
+    };
+    assert!(0.0 <= c && c <= a && a <= b && c <= d, "{line}");
+}
+
 /// The lines of an example's output that start with `step `.
 pub(crate) fn step_lines(output: &str) -> Vec<String> {
     output
@@ -505,6 +525,9 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
     assert_runtime_only_tree(&dir, None);
     let reference = thesis_reference();
     assert_matches(&lines, &reference, "Solved");
+    let target = dir.with_file_name("thesis-holonomic-target");
+    let bench = run(Command::new(target.join("debug/examples/closed_loop")).args(["--bench", "2"]));
+    assert_bench_line(&bench, "rust", 40);
 
     // The same closed loop through the C ABI: the C example, compiled by the system's C
     // compiler against the generated header and the static library, prints the same
@@ -519,6 +542,12 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
     .map(str::to_string)
     .collect();
     assert_matches(&c_lines, &reference, "Solved");
+    let c_example = dir.with_file_name("thesis-holonomic-closed_loop");
+    assert_bench_line(
+        &run(Command::new(c_example).args(["--bench", "2"])),
+        "c",
+        40,
+    );
     // And its error paths.
     std::fs::write(dir.join("errors_test.c"), C_ERRORS_TEST).unwrap();
     let out = build_and_run_c(

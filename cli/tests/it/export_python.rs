@@ -16,7 +16,8 @@ use std::process::Command;
 use nmpc::prelude::*;
 
 use super::export::{
-    assert_matches, export_only, model_file, run, step_lines, thesis_reference, THESIS_CONFIG,
+    assert_bench_line, assert_matches, export_only, model_file, run, step_lines, thesis_reference,
+    THESIS_CONFIG,
 };
 
 /// What the virtual environment gets from PyPI: the build backend (in the range that
@@ -248,6 +249,12 @@ fn the_thesis_holonomic_model_runs_from_python_and_matches_the_macro_path() {
         .arg("examples/closed_loop.py"));
     assert!(output.contains("final: x = ["), "{output}");
     assert_matches(&step_lines(&output), &thesis_reference(), "SOLVED");
+    let bench = run(Command::new(&python).current_dir(&dir).args([
+        "examples/closed_loop.py",
+        "--bench",
+        "2",
+    ]));
+    assert_bench_line(&bench, "python", 40);
 
     // The API and its error paths.
     let script = base.join(format!("{name}-api.py"));

@@ -97,8 +97,13 @@ fn generated_source_is_well_formed_rust_with_the_requested_crate_path() {
             !src.contains(":: nmpc ::") && !src.contains("::nmpc::"),
             "{name}"
         );
-        // One struct, the trait impl, and (for multi-chunk kernels) the inherent impl.
-        assert!(file.items.len() == 2 || file.items.len() == 3, "{name}");
+        // The import of `FloatMath` (for `no_std` builds), one struct, the trait impl, and
+        // (for multi-chunk kernels) the inherent impl.
+        assert!(file.items.len() == 3 || file.items.len() == 4, "{name}");
+        assert!(
+            src.contains("use ::nmpc_runtime::special::FloatMath as _;"),
+            "{name}"
+        );
     }
 }
 
