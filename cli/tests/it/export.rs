@@ -316,6 +316,57 @@ int main(void) {
 }
 "#;
 
+/// Heap use of the C ABI: the program's own `malloc`, `calloc`, `realloc` and
+/// `posix_memalign`/`aligned_alloc` (which take precedence over glibc's when linked into the
+/// executable, and forward to glibc's `__libc_*` functions) count every allocation; a
+/// controller is built (it allocates), then 40 steps and bound changes allocate nothing.
+const C_ALLOCATIONS_TEST: &str = r#"
+#define _GNU_SOURCE
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "holonomic_controller.h"
+
+extern void *__libc_malloc(size_t);
+extern void *__libc_calloc(size_t, size_t);
+extern void *__libc_realloc(void *, size_t);
+extern void *__libc_memalign(size_t, size_t);
+
+static unsigned long allocations = 0;
+void *malloc(size_t n) { allocations++; return __libc_malloc(n); }
+void *calloc(size_t n, size_t m) { allocations++; return __libc_calloc(n, m); }
+void *realloc(void *p, size_t n) { allocations++; return __libc_realloc(p, n); }
+void *aligned_alloc(size_t a, size_t n) { allocations++; return __libc_memalign(a, n); }
+int posix_memalign(void **p, size_t a, size_t n) {
+    allocations++;
+    *p = __libc_memalign(a, n);
+    return *p == NULL ? 12 : 0;
+}
+
+int main(void) {
+    int32_t error = -1;
+    unsigned long start = allocations;
+    holonomic_controller *c = holonomic_controller_new(&error);
+    if (c == NULL) { printf("no controller\n"); return 1; }
+    unsigned long built = allocations;
+    double x[3] = {2.0, 2.0, 3.14159}, next[3], u[3];
+    double p[7] = {0.025, 1.0, 1.0, 2.0, 0.05, 0.05, 0.1};
+    double lo[4] = {-12.0, -12.0, -12.0, -12.0}, hi[4] = {12.0, 12.0, 12.0, 12.0};
+    holonomic_controller_step_report r;
+    for (int n = 0; n < 40; n++) {
+        if (holonomic_controller_step(c, x, p, u, &r) != HOLONOMIC_CONTROLLER_OK) { printf("step\n"); return 1; }
+        hi[n % 4] = n % 2 ? 12.0 : 10.0;
+        if (holonomic_controller_set_bounds(c, HOLONOMIC_CONTROLLER_PATH_BOUNDS, lo, hi) != 0) { printf("bounds\n"); return 1; }
+        holonomic_controller_model_dynamics(x, u, p, 0.1, next);
+        memcpy(x, next, sizeof x);
+    }
+    unsigned long stepped = allocations;
+    holonomic_controller_free(c);
+    printf("built with %lu allocations, then %lu in 40 steps\n", built - start, stepped - built);
+    return 0;
+}
+"#;
+
 /// A controller from a TOML text, against the holonomic export (`@TOML@`: its
 /// controller.toml; `@TOML3@`: the same with horizon 3): the same text steps exactly as the
 /// built-in configuration, another horizon steps differently, and bad texts are refused
@@ -557,6 +608,21 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
         "holonomic_controller_c",
     );
     assert_eq!(out.trim(), "ok");
+    // And its heap use: allocations when it is built, none in a step.
+    std::fs::write(dir.join("allocations_test.c"), C_ALLOCATIONS_TEST).unwrap();
+    let out = build_and_run_c(
+        &dir,
+        "thesis-holonomic",
+        Path::new("allocations_test.c"),
+        "holonomic_controller_c",
+    );
+    let built: usize = out
+        .strip_prefix("built with ")
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(built > 0, "the counting allocator sees the set-up: {out}");
+    assert!(out.trim_end().ends_with(", then 0 in 40 steps"), "{out}");
 
     // And a controller from the configuration's text.
     let toml = std::fs::read_to_string(dir.join("controller.toml")).unwrap();

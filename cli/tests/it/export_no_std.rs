@@ -38,10 +38,12 @@ extern "C" {
 struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+static BYTES: AtomicUsize = AtomicUsize::new(0);
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        BYTES.fetch_add(layout.size(), Ordering::Relaxed);
         let align = layout.align().max(16);
         let size = layout.size().div_ceil(align).max(1) * align;
         unsafe { aligned_alloc(align, size) }
@@ -67,9 +69,10 @@ fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
 extern "C" fn rust_eh_personality() {}
 
 /// `steps` closed-loop steps from `x0`: writes the state before each step to `xs`
-/// (`steps·NX`), the control to `us` (`steps·NU`), the status codes to `status` and the
-/// number of allocations during the steps to `step_allocations`. Returns 0, or 1 if the
-/// controller cannot be built, 2 if a step fails.
+/// (`steps·NX`), the control to `us` (`steps·NU`), the status codes to `status`, the
+/// allocations and bytes of building the controller to `build` (2 entries) and the number of
+/// allocations during the steps to `step_allocations`. Returns 0, or 1 if the controller
+/// cannot be built, 2 if a step fails.
 #[no_mangle]
 pub unsafe extern "C" fn no_std_closed_loop(
     x0: *const f64,
@@ -77,9 +80,15 @@ pub unsafe extern "C" fn no_std_closed_loop(
     xs: *mut f64,
     us: *mut f64,
     status: *mut i32,
+    build: *mut usize,
     step_allocations: *mut usize,
 ) -> i32 {
+    let (a0, b0) = (ALLOCATIONS.load(Ordering::Relaxed), BYTES.load(Ordering::Relaxed));
     let Ok(mut c) = controller() else { return 1 };
+    unsafe {
+        *build = ALLOCATIONS.load(Ordering::Relaxed) - a0;
+        *build.add(1) = BYTES.load(Ordering::Relaxed) - b0;
+    }
     let (xs, us, status) = unsafe {
         (
             core::slice::from_raw_parts_mut(xs, steps * NX),
@@ -113,7 +122,7 @@ const MAIN_C: &str = r#"#include <math.h>
 #include <stdint.h>
 
 int32_t no_std_closed_loop(const double *x0, size_t steps, double *xs, double *us,
-                           int32_t *status, size_t *step_allocations);
+                           int32_t *status, size_t *build, size_t *step_allocations);
 
 enum { NX = 3, NU = 3, STEPS = 20 };
 
@@ -129,8 +138,8 @@ int main(void) {
     const double x0[NX] = {2.0, 2.0, 3.141592653589793};
     double xs[STEPS * NX], us[STEPS * NU];
     int32_t status[STEPS];
-    size_t allocations = 99;
-    int32_t error = no_std_closed_loop(x0, STEPS, xs, us, status, &allocations);
+    size_t allocations = 99, build[2] = {0, 0};
+    int32_t error = no_std_closed_loop(x0, STEPS, xs, us, status, build, &allocations);
     if (error != 0) {
         printf("error %d\n", (int)error);
         return 1;
@@ -141,6 +150,7 @@ int main(void) {
         print_array("u", us + n * NU, NU);
         printf(" status = %s\n", status[n] == 0 ? "Solved" : "other");
     }
+    printf("building: %zu allocations, %zu bytes\n", build[0], build[1]);
     printf("allocations during steps: %zu\n", allocations);
     return 0;
 }
@@ -208,6 +218,14 @@ panic = "abort"
     assert_links_without_std(&exe);
     let output = run(&mut Command::new(&exe));
     assert!(output.contains("allocations during steps: 0\n"), "{output}");
+
+    // The heap a controller needs, all of it taken when it is built.
+    let building = output
+        .lines()
+        .find(|l| l.starts_with("building: "))
+        .unwrap();
+    println!("no_std controller (holonomic, N = 2): {building}");
+    assert!(!building.starts_with("building: 0 "), "{building}");
 
     let lines = step_lines(&output);
     let reference = thesis_reference();
