@@ -27,6 +27,12 @@
 //! QP, before the new state is known; [`Sqp::feedback`] only writes `r_0 = x̂ − x_0`,
 //! solves the QP and applies the full step.
 //!
+//! # Where the code is
+//! This module holds the solver's state, its set-up and what both modes share (the warm
+//! start, loading the QP, the QP-status mapping); `full.rs` reads the full SQP loop top
+//! down, `rti.rs` the two phases of the real-time iteration; the globalisation strategies
+//! are behind `globalization::Globalizer`.
+//!
 //! # Memory
 //! Every buffer is sized in [`Sqp::new`]; solving allocates nothing itself (the clarabel
 //! backend allocates a little inside its solve, see the allocation test).
@@ -36,11 +42,13 @@ use crate::prelude::*;
 mod convexify;
 mod evaluation;
 mod filter;
+mod full;
 mod globalization;
 mod iterate;
 mod kkt;
 mod line_search;
 mod reduced_hessian;
+mod rti;
 mod settings;
 
 use crate::clock::Instant;
@@ -55,9 +63,9 @@ pub use self::settings::{
 
 use self::convexify::{with_diagonal, BlockConvexifier};
 use self::evaluation::{Linearization, Values};
-use self::globalization::{Globalizer, Step};
+use self::globalization::Globalizer;
 use self::iterate::{Bounds, Iterate, Tail};
-use self::line_search::{LineSearch, Trial};
+use self::line_search::Trial;
 use crate::layout::OcpDims;
 use crate::model::{Model, Sparsity};
 use crate::ocp::{BoundKind, Ocp, OcpError};
@@ -233,6 +241,17 @@ fn relative(out: &mut [f64], bound: &[f64], value: &[f64]) {
 
 fn past(deadline: Option<Instant>) -> bool {
     deadline.is_some_and(|t| Instant::now() >= t)
+}
+
+/// What a QP solve means for the SQP (full and real-time alike): `Ok` to take the step, or
+/// the status the solve ends with. A "solved" QP whose step is not finite is a failure.
+fn qp_outcome(status: QpStatus, solution: &QpSolution) -> Result<(), SolveStatus> {
+    match status {
+        QpStatus::Solved if solution.step.iter().all(|v| v.is_finite()) => Ok(()),
+        QpStatus::Solved | QpStatus::Unbounded | QpStatus::Failed => Err(SolveStatus::QpFailure),
+        QpStatus::Infeasible => Err(SolveStatus::Infeasible),
+        QpStatus::MaxTime => Err(SolveStatus::MaxTime),
+    }
 }
 
 const NAN_RESIDUALS: KktResiduals = KktResiduals {
@@ -730,254 +749,6 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             terminal: &self.it.terminal,
         });
         Ok(())
-    }
-
-    /// Solves the OCP from the initial state `x0` (in [`SqpMode::RealTimeIteration`]: one
-    /// real-time iteration, see [`Sqp::feedback`]).
-    ///
-    /// `Err` only for invalid input; every numerical outcome is a [`SolveStatus`].
-    pub fn solve(&mut self, x0: &[f64]) -> Result<Solution<'_>, SolveError> {
-        if self.settings.mode == SqpMode::RealTimeIteration {
-            return self.feedback(x0);
-        }
-        self.check_x0(x0)?;
-        let start = Instant::now();
-        let deadline = self.settings.max_time.map(|t| start + t);
-        let d = self.dims;
-        self.x0.copy_from_slice(x0);
-        self.ensure_ready();
-        self.it.w[d.x(0)].copy_from_slice(x0);
-
-        let mut timing = Timing::default();
-        self.globalizer.begin_solve();
-        let mut iterations = 0;
-        let mut qp_iterations = 0;
-        let mut objective: f64;
-        let mut residuals: KktResiduals;
-        let status = loop {
-            let t = Instant::now();
-            let finite = self
-                .lin
-                .evaluate(&self.ocp, &self.it, self.settings.hessian);
-            timing.model += t.elapsed();
-            if !finite {
-                objective = f64::NAN;
-                residuals = NAN_RESIDUALS;
-                break SolveStatus::NonFiniteModel;
-            }
-            objective = self.lin.values.objective();
-            residuals = kkt::residuals(
-                &d,
-                &mut self.it,
-                Some(&self.x0),
-                &self.lin,
-                &self.bounds,
-                &mut self.gradient_scratch,
-            );
-            if self.converged(&residuals) {
-                break SolveStatus::Solved;
-            }
-            if iterations >= self.settings.max_iter {
-                break SolveStatus::MaxIterations;
-            }
-            if past(deadline) {
-                break SolveStatus::MaxTime;
-            }
-
-            let t = Instant::now();
-            // Levenberg–Marquardt: μ = c · min(1, ‖∇L‖∞) fades with the stationarity
-            // residual, so the step tends to the Newton step (and its local quadratic
-            // convergence) as the iterate converges.
-            let damping = self.settings.damping * residuals.stationarity.min(1.0);
-            let loaded = self.load_qp(true, damping);
-            timing.qp_assembly += t.elapsed();
-            if loaded.is_err() {
-                break SolveStatus::QpFailure;
-            }
-
-            let t = Instant::now();
-            let qp_status = self.qp.solve(deadline, &mut self.qp_solution);
-            timing.qp_solve += t.elapsed();
-            qp_iterations += self.qp_solution.iterations;
-            match qp_status {
-                QpStatus::Solved => {}
-                QpStatus::Infeasible => break SolveStatus::Infeasible,
-                QpStatus::MaxTime => break SolveStatus::MaxTime,
-                QpStatus::Unbounded | QpStatus::Failed => break SolveStatus::QpFailure,
-            }
-            if !self.qp_solution.step.iter().all(|v| v.is_finite()) {
-                break SolveStatus::QpFailure;
-            }
-
-            let t = Instant::now();
-            let step = Step {
-                ocp: &self.ocp,
-                settings: &self.settings,
-                it: &self.it,
-                lin: &self.lin,
-                qp: &self.qp_solution,
-                bounds: &self.bounds,
-                x0: &self.x0,
-            };
-            let search = self.globalizer.search(&step, &mut self.trial, deadline);
-            let alpha = match search {
-                LineSearch::Accepted(alpha) => alpha,
-                LineSearch::Failed | LineSearch::TimedOut => {
-                    timing.globalization += t.elapsed();
-                    break if search == LineSearch::Failed {
-                        SolveStatus::LineSearchFailure
-                    } else {
-                        SolveStatus::MaxTime
-                    };
-                }
-            };
-            self.it.take_step(alpha, &self.qp_solution);
-            // The QP keeps the bounds and x_0 = x̂ only to its tolerance; restore them.
-            self.bounds.clamp(&mut self.it.w);
-            self.it.w[d.x(0)].copy_from_slice(&self.x0);
-            timing.globalization += t.elapsed();
-            iterations += 1;
-        };
-        timing.total = start.elapsed();
-        self.report = Report {
-            status,
-            objective,
-            iterations,
-            qp_iterations,
-            residuals,
-            timing,
-        };
-        self.phase = Phase::Finished;
-        Ok(self.solution())
-    }
-
-    /// Real-time iteration, preparation phase: initialises the iterate for the coming
-    /// sample (shifting the previous one), linearises there and loads the QP, all before
-    /// the new state is known. Idempotent until the next feedback.
-    ///
-    /// Returns `Err(status)` if the linearisation failed (`NonFiniteModel`) or the backend
-    /// refused the data (`QpFailure`); the following [`Sqp::feedback`] then reports the
-    /// same status without solving.
-    pub fn prepare(&mut self) -> Result<(), SolveStatus> {
-        if self.phase == Phase::Prepared {
-            return self.preparation.status;
-        }
-        let start = Instant::now();
-        let d = self.dims;
-        self.ensure_ready();
-        let mut timing = Timing::default();
-        let t = Instant::now();
-        let finite = self
-            .lin
-            .evaluate(&self.ocp, &self.it, self.settings.hessian);
-        timing.model = t.elapsed();
-        let mut residuals = NAN_RESIDUALS;
-        let status = if finite {
-            residuals = kkt::residuals(
-                &d,
-                &mut self.it,
-                None,
-                &self.lin,
-                &self.bounds,
-                &mut self.gradient_scratch,
-            );
-            let t = Instant::now();
-            let loaded = self.load_qp(false, 0.0);
-            timing.qp_assembly = t.elapsed();
-            loaded.map_err(|_| SolveStatus::QpFailure)
-        } else {
-            Err(SolveStatus::NonFiniteModel)
-        };
-        timing.preparation = start.elapsed();
-        self.preparation = Preparation {
-            status,
-            timing,
-            residuals,
-        };
-        self.phase = Phase::Prepared;
-        status
-    }
-
-    /// Real-time iteration, feedback phase: inserts the measured state `x0` into the
-    /// prepared QP (`r_0 = x̂ − x_0`), solves it and applies the full step. Prepares first
-    /// if [`Sqp::prepare`] was not called since the last feedback.
-    ///
-    /// The returned objective is evaluated at the new iterate; the residuals are those of
-    /// the linearisation point (see [`Solution::residuals`]).
-    pub fn feedback(&mut self, x0: &[f64]) -> Result<Solution<'_>, SolveError> {
-        self.check_x0(x0)?;
-        let start = Instant::now();
-        let d = self.dims;
-        self.x0.copy_from_slice(x0);
-        if self.phase != Phase::Prepared {
-            // Best effort: a failed preparation is reported through its status below.
-            let _ = self.prepare();
-        }
-        let prep = self.preparation;
-        let mut timing = prep.timing;
-        let mut objective = f64::NAN;
-        let mut iterations = 0;
-        let mut qp_iterations = 0;
-        let status = match prep.status {
-            Err(status) => status,
-            Ok(()) => 'feedback: {
-                for ((r, xh), x) in self.qp_buffers.residual[..d.nx]
-                    .iter_mut()
-                    .zip(x0)
-                    .zip(&self.it.w[d.x(0)])
-                {
-                    *r = xh - x;
-                }
-                if self
-                    .qp
-                    .update_initial_residual(&self.qp_buffers.residual[..d.nx])
-                    .is_err()
-                {
-                    break 'feedback SolveStatus::QpFailure;
-                }
-                let deadline = self.settings.max_time.map(|t| start + t);
-                let t = Instant::now();
-                let qp_status = self.qp.solve(deadline, &mut self.qp_solution);
-                timing.qp_solve = t.elapsed();
-                qp_iterations = self.qp_solution.iterations;
-                match qp_status {
-                    QpStatus::Solved => {}
-                    QpStatus::Infeasible => break 'feedback SolveStatus::Infeasible,
-                    QpStatus::MaxTime => break 'feedback SolveStatus::MaxTime,
-                    QpStatus::Unbounded | QpStatus::Failed => {
-                        break 'feedback SolveStatus::QpFailure
-                    }
-                }
-                if !self.qp_solution.step.iter().all(|v| v.is_finite()) {
-                    break 'feedback SolveStatus::QpFailure;
-                }
-                let t = Instant::now();
-                self.it.take_step(1.0, &self.qp_solution);
-                self.bounds.clamp(&mut self.it.w);
-                self.it.w[d.x(0)].copy_from_slice(x0);
-                timing.globalization = t.elapsed();
-                iterations = 1;
-                let t = Instant::now();
-                let finite = self.trial.values.evaluate(&self.ocp, &self.it.w);
-                timing.model += t.elapsed();
-                if !finite {
-                    break 'feedback SolveStatus::NonFiniteModel;
-                }
-                objective = self.trial.values.objective();
-                SolveStatus::RealTimeIteration
-            }
-        };
-        timing.total = start.elapsed();
-        self.report = Report {
-            status,
-            objective,
-            iterations,
-            qp_iterations,
-            residuals: prep.residuals,
-            timing,
-        };
-        self.phase = Phase::Finished;
-        Ok(self.solution())
     }
 }
 
