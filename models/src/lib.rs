@@ -23,4 +23,4 @@ pub mod point_stabilization;
 pub mod scenario;
 pub mod zoo;
 
-pub use scenario::{Case, Metric, RunLength, ScenarioError, ScenarioRun, Series};
+pub use scenario::{Aim, Case, Metric, RunLength, ScenarioError, ScenarioRun, Series};

@@ -3,6 +3,37 @@
 
 use nmpc::ClosedLoopRecord;
 
+/// What a closed loop aims at, in the plane its planar plot shows (the first two states of
+/// the mobile robots, the end effector's plane of the arm): a plot draws it under the
+/// closed-loop paths, so that it shows where the controller should go and what it must
+/// keep away from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Aim {
+    /// A point to reach (point stabilisation's origin, the arm's target `x*`).
+    Target {
+        /// Legend text, e.g. `"target x* = 0"`.
+        name: String,
+        /// The point.
+        at: [f64; 2],
+    },
+    /// A path to follow, as a polyline.
+    Path {
+        /// Legend text, e.g. `"reference path"`.
+        name: String,
+        /// Its points, in order.
+        points: Vec<[f64; 2]>,
+    },
+    /// A disc to stay out of.
+    Obstacle {
+        /// Legend text.
+        name: String,
+        /// Its centre.
+        centre: [f64; 2],
+        /// Its radius.
+        radius: f64,
+    },
+}
+
 /// A named per-step signal of a run, for plots (e.g. the largest wheel speed, the path
 /// tracking error, a joint torque). `values[n]` belongs to closed-loop step `n`.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +78,8 @@ pub struct ScenarioRun {
     pub record: ClosedLoopRecord,
     /// Extra per-step signals.
     pub series: Vec<Series>,
+    /// What the controller aims at (targets, reference paths, obstacles), for plots.
+    pub aims: Vec<Aim>,
     /// Scalar results.
     pub metrics: Vec<Metric>,
 }

@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use nmpc_models::ScenarioRun;
+use nmpc_models::{Aim, ScenarioRun};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -33,8 +33,83 @@ pub struct Plot {
 /// Link length of the thesis' planar 3R arm (m), §6.4.1: thin rods of 0.5 m.
 const ARM_LINK: f64 = 0.5;
 
-/// The target end-effector position x* of chapter 6 (m).
-const ARM_TARGET: (f64, f64) = (0.5, 0.5);
+/// How an aim is drawn: a path dashed-grey, a target as a black cross, an obstacle as a
+/// light red disc.
+fn aim_style(aim: &Aim) -> ShapeStyle {
+    match aim {
+        Aim::Path { .. } => RGBColor(120, 120, 120).stroke_width(2),
+        Aim::Target { .. } => BLACK.stroke_width(2),
+        Aim::Obstacle { .. } => RGBColor(230, 150, 150).filled(),
+    }
+}
+
+fn aim_name(aim: &Aim) -> &str {
+    match aim {
+        Aim::Path { name, .. } | Aim::Target { name, .. } | Aim::Obstacle { name, .. } => name,
+    }
+}
+
+/// The aims of `runs`, each once (runs of one scenario usually share them).
+fn distinct_aims<'r>(runs: &[&'r ScenarioRun]) -> Vec<&'r Aim> {
+    let mut aims: Vec<&Aim> = Vec::new();
+    for a in runs.iter().flat_map(|r| &r.aims) {
+        if !aims.contains(&a) {
+            aims.push(a);
+        }
+    }
+    aims
+}
+
+/// The points an aim covers (for the axis ranges).
+fn aim_extent(aim: &Aim) -> Vec<(f64, f64)> {
+    match aim {
+        Aim::Path { points, .. } => points.iter().map(|p| (p[0], p[1])).collect(),
+        Aim::Target { at, .. } => vec![(at[0], at[1])],
+        Aim::Obstacle { centre, radius, .. } => vec![
+            (centre[0] - radius, centre[1] - radius),
+            (centre[0] + radius, centre[1] + radius),
+        ],
+    }
+}
+
+/// Draws `aim` on a chart in plane coordinates; a target is a cross of `size` pixels.
+fn draw_aim<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    aim: &Aim,
+    size: i32,
+) -> Result<(), String> {
+    let style = aim_style(aim);
+    match aim {
+        Aim::Path { points, .. } => {
+            let pts: Vec<(f64, f64)> = points.iter().map(|p| (p[0], p[1])).collect();
+            chart
+                .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                .map_err(|e| e.to_string())?;
+        }
+        Aim::Target { at, .. } => {
+            chart
+                .draw_series(std::iter::once(Cross::new((at[0], at[1]), size, style)))
+                .map_err(|e| e.to_string())?;
+        }
+        Aim::Obstacle { centre, radius, .. } => {
+            // A polygon: plotters' circles have a radius in pixels, obstacles in metres.
+            let ring: Vec<(f64, f64)> = (0..64)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / 64.0;
+                    (centre[0] + radius * a.cos(), centre[1] + radius * a.sin())
+                })
+                .collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(ring, style)))
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}
 
 fn plot_error(file: &str, e: impl std::fmt::Display) -> CliError {
     CliError::failure(format!("cannot draw {file}: {e}"))
@@ -82,7 +157,52 @@ fn colour(i: usize) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
-/// Time series `(t, y)` of several runs in one chart (log-scale y if `log`), with a legend.
+/// Width of the legend column beside a chart (pixels).
+const LEGEND_WIDTH: u32 = 200;
+
+/// At most this many entries get a legend (more would not be readable).
+const LEGEND_MAX: usize = 12;
+
+/// Splits `area` into the chart's area and, for a non-empty `entries`, a legend column of
+/// [`LEGEND_WIDTH`] on its right, so that a legend never covers data; draws the legend there
+/// (a short line in each entry's colour and style, and its label) and returns the chart's
+/// area.
+fn legend_beside<'a>(
+    area: &DrawingArea<SVGBackend<'a>, Shift>,
+    entries: &[(String, ShapeStyle)],
+) -> Result<DrawingArea<SVGBackend<'a>, Shift>, String> {
+    if entries.is_empty() {
+        return Ok(area.clone());
+    }
+    let (width, _) = area.dim_in_pixel();
+    let (chart, legend) = area.split_horizontally(width.saturating_sub(LEGEND_WIDTH));
+    for (i, (label, style)) in entries.iter().enumerate() {
+        let y = 44 + 22 * i as i32;
+        legend
+            .draw(&PathElement::new(vec![(6, y), (30, y)], *style))
+            .map_err(|e| e.to_string())?;
+        let text: String = label.chars().take(24).collect();
+        legend
+            .draw(&Text::new(text, (36, y - 7), ("sans-serif", 13)))
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(chart)
+}
+
+/// The legend entries of runs or series drawn in [`colour`]`(i)`, or none if there is
+/// only one or more than [`LEGEND_MAX`].
+fn run_legend<'s>(labels: impl ExactSizeIterator<Item = &'s String>) -> Vec<(String, ShapeStyle)> {
+    if labels.len() < 2 || labels.len() > LEGEND_MAX {
+        return Vec::new();
+    }
+    labels
+        .enumerate()
+        .map(|(i, l)| (l.clone(), colour(i).stroke_width(2)))
+        .collect()
+}
+
+/// Time series `(t, y)` of several runs in one chart (log-scale y if `log`), with a legend
+/// beside it.
 fn lines(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     title: &str,
@@ -96,12 +216,12 @@ fn lines(
         .fold(0.0, f64::max)
         .max(1e-9);
     let values = series.iter().flat_map(|(_, p)| p.iter().map(|q| q.1));
-    let mut b = ChartBuilder::on(area);
+    let area = legend_beside(area, &run_legend(series.iter().map(|(l, _)| l)))?;
+    let mut b = ChartBuilder::on(&area);
     b.caption(title, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(70);
-    let legend = series.len() > 1 && series.len() <= 12;
     if log {
         let positive: Vec<f64> = values.filter(|v| *v > 0.0 && v.is_finite()).collect();
         let lo = positive.iter().copied().fold(f64::INFINITY, f64::min);
@@ -123,26 +243,13 @@ fn lines(
             .y_desc(y_label)
             .draw()
             .map_err(|e| e.to_string())?;
-        for (i, (label, points)) in series.iter().enumerate() {
-            let c = colour(i);
+        for (i, (_, points)) in series.iter().enumerate() {
             let pts = points
                 .iter()
                 .copied()
                 .filter(|p| p.1 > 0.0 && p.1.is_finite());
-            let s = chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                .map_err(|e| e.to_string())?;
-            if legend {
-                s.label(label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
-            }
-        }
-        if legend {
             chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
+                .draw_series(LineSeries::new(pts, colour(i).stroke_width(2)))
                 .map_err(|e| e.to_string())?;
         }
     } else {
@@ -158,23 +265,10 @@ fn lines(
             .y_desc(y_label)
             .draw()
             .map_err(|e| e.to_string())?;
-        for (i, (label, points)) in series.iter().enumerate() {
-            let c = colour(i);
+        for (i, (_, points)) in series.iter().enumerate() {
             let pts = points.iter().copied().filter(|p| p.1.is_finite());
-            let s = chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                .map_err(|e| e.to_string())?;
-            if legend {
-                s.label(label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
-            }
-        }
-        if legend {
             chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
+                .draw_series(LineSeries::new(pts, colour(i).stroke_width(2)))
                 .map_err(|e| e.to_string())?;
         }
     }
@@ -204,19 +298,35 @@ fn has_orientation(run: &ScenarioRun) -> bool {
     })
 }
 
-/// Closed-loop paths in the (x₁, x₂) plane, equal axes, with orientation arrows.
+/// Closed-loop paths in the (x₁, x₂) plane, equal axes, with orientation arrows, over what
+/// the runs aim at (reference paths, targets, obstacles); the legend beside the chart.
 fn planar_paths(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     title: &str,
     runs: &[&ScenarioRun],
 ) -> Result<(), String> {
-    let xs = runs
+    let aims = distinct_aims(runs);
+    let mut entries: Vec<(String, ShapeStyle)> = aims
         .iter()
-        .flat_map(|r| (0..=r.record.steps()).map(move |n| r.record.x(n)[0]));
-    let ys = runs
+        .map(|a| (aim_name(a).to_string(), aim_style(a)))
+        .collect();
+    if runs.len() <= LEGEND_MAX {
+        entries.extend(
+            runs.iter()
+                .enumerate()
+                .map(|(i, r)| (r.label.clone(), colour(i).stroke_width(2))),
+        );
+    }
+    let area = legend_beside(area, &entries)?;
+    let mut points: Vec<(f64, f64)> = runs
         .iter()
-        .flat_map(|r| (0..=r.record.steps()).map(move |n| r.record.x(n)[1]));
-    let (Some((x0, x1)), Some((y0, y1))) = (range(xs), range(ys)) else {
+        .flat_map(|r| (0..=r.record.steps()).map(move |n| (r.record.x(n)[0], r.record.x(n)[1])))
+        .collect();
+    points.extend(aims.iter().flat_map(|a| aim_extent(a)));
+    let (Some((x0, x1)), Some((y0, y1))) = (
+        range(points.iter().map(|p| p.0)),
+        range(points.iter().map(|p| p.1)),
+    ) else {
         return Ok(());
     };
     // Equal scales on both axes: the larger span decides.
@@ -228,7 +338,7 @@ fn planar_paths(
         cy - span / 2.0,
         cy + span / 2.0,
     );
-    let mut chart = ChartBuilder::on(area)
+    let mut chart = ChartBuilder::on(&area)
         .caption(title, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(36)
@@ -241,6 +351,9 @@ fn planar_paths(
         .y_desc("x₂ [m]")
         .draw()
         .map_err(|e| e.to_string())?;
+    for aim in &aims {
+        draw_aim(&mut chart, aim, 8)?;
+    }
     let arrow = 0.04 * span;
     for (i, run) in runs.iter().enumerate() {
         let c = colour(i);
@@ -250,9 +363,7 @@ fn planar_paths(
             .collect();
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
-            .map_err(|e| e.to_string())?
-            .label(run.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
+            .map_err(|e| e.to_string())?;
         chart
             .draw_series(std::iter::once(Circle::new(pts[0], 4, c.filled())))
             .map_err(|e| e.to_string())?;
@@ -283,14 +394,6 @@ fn planar_paths(
                 }
             }
         }
-    }
-    if runs.len() <= 12 {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())?;
     }
     Ok(())
 }
@@ -358,13 +461,9 @@ fn arm_poses(
                 .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, c.filled())))
                 .map_err(|e| e.to_string())?;
         }
-        chart
-            .draw_series(std::iter::once(Cross::new(
-                ARM_TARGET,
-                6,
-                RED.stroke_width(2),
-            )))
-            .map_err(|e| e.to_string())?;
+        for aim in &run.aims {
+            draw_aim(&mut chart, aim, 6)?;
+        }
     }
     Ok(())
 }
@@ -381,15 +480,17 @@ pub fn all(runs: &[ScenarioRun], dir: &Path) -> CliResult<Vec<Plot>> {
         {
             let file = format!("{s}-paths.svg");
             let title = format!("{scenario}: closed-loop paths");
-            svg(dir, &file, (720, 720), |a| planar_paths(a, &title, &group))?;
+            svg(dir, &file, (720 + LEGEND_WIDTH, 720), |a| {
+                planar_paths(a, &title, &group)
+            })?;
             plots.push(Plot {
                 file,
                 scenario: scenario.into(),
                 title: title.clone(),
                 caption: if group.iter().any(|r| has_orientation(r)) {
-                    "Closed-loop paths in the plane from every initial condition (dot: start); arrows show the orientation x₃.".into()
+                    "Closed-loop paths in the plane from every initial condition (dot: start) over what they aim at (cross: target, dashed: reference path); arrows show the orientation x₃.".into()
                 } else {
-                    "Closed-loop paths in the plane from every initial condition (dot: start).".into()
+                    "Closed-loop paths in the plane from every initial condition (dot: start) over what they aim at (cross: target, dashed: reference path).".into()
                 },
             });
         }
@@ -403,7 +504,7 @@ pub fn all(runs: &[ScenarioRun], dir: &Path) -> CliResult<Vec<Plot>> {
                 file,
                 scenario: scenario.into(),
                 title: format!("{scenario}: arm poses"),
-                caption: "Arm poses along each closed loop (light: early, dark: late), the end-effector path (red) and the target x* = (0.5, 0.5) (cross); joint angles are the first three states.".into(),
+                caption: "Arm poses along each closed loop (light: early, dark: late), the end-effector path (red) and the target x* (black cross); joint angles are the first three states.".into(),
             });
         }
 
@@ -424,7 +525,7 @@ pub fn all(runs: &[ScenarioRun], dir: &Path) -> CliResult<Vec<Plot>> {
         if v.iter().any(|(_, p)| p.iter().any(|q| q.1 > 0.0)) {
             let file = format!("{s}-value-function.svg");
             let title = format!("{scenario}: value function V_N");
-            svg(dir, &file, (800, 500), |a| {
+            svg(dir, &file, (800 + LEGEND_WIDTH, 500), |a| {
                 lines(a, &title, "V_N", &v, true)
             })?;
             plots.push(Plot {
@@ -444,21 +545,26 @@ pub fn all(runs: &[ScenarioRun], dir: &Path) -> CliResult<Vec<Plot>> {
         if nu > 0 && group.iter().any(|r| r.record.steps() > 0) {
             let file = format!("{s}-controls.svg");
             let names = group[0].control_names.clone();
-            svg(dir, &file, (800, 230 * nu as u32 + 20), |a| {
-                for (j, panel) in a.split_evenly((nu, 1)).iter().enumerate() {
-                    let series: Vec<(String, Vec<(f64, f64)>)> = group
-                        .iter()
-                        .map(|r| {
-                            let pts = (0..r.record.steps())
-                                .map(|n| (time(r, n), r.record.u(n)[j]))
-                                .collect();
-                            (r.label.clone(), pts)
-                        })
-                        .collect();
-                    lines(panel, &names[j], &names[j], &series, false)?;
-                }
-                Ok(())
-            })?;
+            svg(
+                dir,
+                &file,
+                (800 + LEGEND_WIDTH, 230 * nu as u32 + 20),
+                |a| {
+                    for (j, panel) in a.split_evenly((nu, 1)).iter().enumerate() {
+                        let series: Vec<(String, Vec<(f64, f64)>)> = group
+                            .iter()
+                            .map(|r| {
+                                let pts = (0..r.record.steps())
+                                    .map(|n| (time(r, n), r.record.u(n)[j]))
+                                    .collect();
+                                (r.label.clone(), pts)
+                            })
+                            .collect();
+                        lines(panel, &names[j], &names[j], &series, false)?;
+                    }
+                    Ok(())
+                },
+            )?;
             plots.push(Plot {
                 file,
                 scenario: scenario.into(),
@@ -501,7 +607,7 @@ pub fn all(runs: &[ScenarioRun], dir: &Path) -> CliResult<Vec<Plot>> {
             } else {
                 format!("{name} [{unit}]")
             };
-            svg(dir, &file, (800, 500), |a| {
+            svg(dir, &file, (800 + LEGEND_WIDTH, 500), |a| {
                 lines(a, &title, &y, &series, false)
             })?;
             plots.push(Plot {

@@ -7,7 +7,7 @@ use std::process::Command;
 
 use nmpc::prelude::*;
 use nmpc_cli::demo::{self, Outcome};
-use nmpc_models::{Metric, RunLength, ScenarioRun, Series};
+use nmpc_models::{Aim, Metric, RunLength, ScenarioRun, Series};
 
 /// A kinematic holonomic robot, x⁺ = x + τ R(x₃) u (forward Euler of (2.43)).
 #[nmpc_model]
@@ -32,6 +32,19 @@ pub mod robot {
             + 0.5 * x[2] * x[2]
             + 0.05 * (u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
     }
+}
+
+/// The `width` of an SVG's root element.
+fn svg_width(svg: &str) -> f64 {
+    let at = svg.find("width=\"").unwrap() + 7;
+    svg[at..at + svg[at..].find('"').unwrap()].parse().unwrap()
+}
+
+/// The `x` of the `<text>` element whose content is `label`.
+fn text_x(svg: &str, label: &str) -> Option<f64> {
+    let end = svg.find(&format!(">\n{label}\n</text>"))?;
+    let start = svg[..end].rfind("<text x=\"")? + 9;
+    svg[start..start + svg[start..].find('"')?].parse().ok()
 }
 
 fn run(scenario: &str, label: &str, x0: [f64; 3], steps: usize) -> ScenarioRun {
@@ -61,6 +74,10 @@ fn run(scenario: &str, label: &str, x0: [f64; 3], steps: usize) -> ScenarioRun {
             name: "max control".into(),
             unit: "m/s".into(),
             values: speed,
+        }],
+        aims: vec![Aim::Target {
+            name: "target x* = 0".into(),
+            at: [0.0, 0.0],
         }],
         metrics: vec![
             Metric {
@@ -197,6 +214,18 @@ fn tables_plots_and_index_of_constructed_runs() {
     assert!(
         paths.matches("<polyline").count() >= 2 * 3 * 8,
         "arrows drawn"
+    );
+
+    // What the controller aims at is drawn (the runs' target, a cross of two lines), and
+    // every legend entry lies right of the chart (the SVG's last 200 pixels), off the data.
+    let width = svg_width(&paths);
+    for label in ["target x* = 0", "x0 = (2, 2, π)", "x0 = (0, -2, π)"] {
+        let x = text_x(&paths, label).unwrap_or_else(|| panic!("no legend entry {label}"));
+        assert!(x >= width - 200.0, "{label} at x = {x} of {width}");
+    }
+    assert!(
+        paths.contains("stroke=\"#000000\" stroke-width=\"2\""),
+        "the target's cross"
     );
 
     let html = std::fs::read_to_string(&rendered.index).unwrap();

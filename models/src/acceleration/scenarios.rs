@@ -12,7 +12,7 @@ use nmpc::{
 use super::controller::{Orientation, RegulationSettings};
 use super::plant::{distance_to_boundary, integrate, planar_margin};
 use super::{double_integrator, robot};
-use crate::{Metric, RunLength, ScenarioError, ScenarioRun, Series};
+use crate::{Aim, Metric, RunLength, ScenarioError, ScenarioRun, Series};
 
 /// Scenario identifier of the reduced-model runs.
 pub const SCENARIO: &str = "ch4-acceleration";
@@ -355,6 +355,10 @@ fn assemble(
         converged,
         record,
         series: all,
+        aims: vec![Aim::Target {
+            name: "target x* = 0".into(),
+            at: [0.0, 0.0],
+        }],
         metrics,
     })
 }

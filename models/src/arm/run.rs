@@ -5,7 +5,7 @@ use nmpc::prelude::*;
 use nmpc::{QpSolver, Regularization, RiccatiSettings, StopReason};
 
 use super::{lagrangian, newton_euler, preference};
-use crate::scenario::{Metric, RunLength, ScenarioError, ScenarioRun, Series};
+use crate::scenario::{Aim, Metric, RunLength, ScenarioError, ScenarioRun, Series};
 
 /// Which dynamic model the controller predicts with (the plant is the same model).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -529,6 +529,10 @@ fn summarise(
         converged,
         record,
         series,
+        aims: vec![Aim::Target {
+            name: "target x*".into(),
+            at: settings.target,
+        }],
         metrics,
     }
 }

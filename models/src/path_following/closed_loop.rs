@@ -14,7 +14,7 @@ use super::augmented;
 use super::reference::nearest_parameter;
 use super::setup::Setup;
 use crate::point_stabilization::closed_loop::lyapunov_report;
-use crate::{Metric, ScenarioError, ScenarioRun, Series};
+use crate::{Aim, Metric, ScenarioError, ScenarioRun, Series};
 
 /// A run ends once |θ| ≤ this (the end of the path, θ = 0, is reached).
 pub const THETA_TOLERANCE: f64 = 1e-3;
@@ -326,6 +326,10 @@ pub fn run<Q: QpSolver>(
             series("path approximation error", "m", approximation_error),
             series("empirical alpha", "", alphas),
         ],
+        aims: vec![Aim::Path {
+            name: "reference path".into(),
+            points: setup.path.polyline(400),
+        }],
         record,
         metrics,
     })

@@ -18,6 +18,19 @@ pub enum Path {
 }
 
 impl Path {
+    /// The planar path `(p₁(θ), p₂(θ))` at `samples` parameters evenly spaced over
+    /// `[θ_min, 0]` (for plots; at least the two ends).
+    pub fn polyline(&self, samples: usize) -> Vec<[f64; 2]> {
+        let n = samples.max(2);
+        let lo = self.theta_min();
+        (0..n)
+            .map(|i| {
+                let p = self.point(lo * (1.0 - i as f64 / (n - 1) as f64));
+                [p[0], p[1]]
+            })
+            .collect()
+    }
+
     fn inner(&self) -> &dyn ReferencePath {
         match self {
             Path::Sinusoid(s) => s,

@@ -10,7 +10,7 @@ use nmpc::{simulate, ClosedLoopRecord, Simulation, SqpSettings};
 
 use super::kinematics::max_wheel_speed;
 use super::setup::{tight_qp_settings, tight_settings, Setup, TightQp};
-use crate::{Metric, ScenarioError, ScenarioRun, Series};
+use crate::{Aim, Metric, ScenarioError, ScenarioRun, Series};
 
 /// The stopping criterion of §3.5: ‖x(n) − x*‖ ≤ 0.05 with x* = 0 (Euclidean norm of the
 /// whole state, orientation in rad included).
@@ -209,6 +209,10 @@ pub fn run<Q: TightQp>(
             series("norm x", "", norms),
             series("empirical alpha", "", alphas),
         ],
+        aims: vec![Aim::Target {
+            name: "target x* = 0".into(),
+            at: [0.0, 0.0],
+        }],
         record,
         metrics,
     })
