@@ -3,8 +3,8 @@
 
 use nmpc::ClosedLoopRecord;
 
-/// What a closed loop aims at, in the plane its planar plot shows (the first two states of
-/// the mobile robots, the end effector's plane of the arm): a plot draws it under the
+/// What a closed loop aims at, in the plane its plot of paths shows ([`ScenarioRun::plane`]
+/// for the mobile robots, the end effector's plane of the arm): a plot draws it under the
 /// closed-loop paths, so that it shows where the controller should go and what it must
 /// keep away from.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,6 +80,9 @@ pub struct ScenarioRun {
     pub series: Vec<Series>,
     /// What the controller aims at (targets, reference paths, obstacles), for plots.
     pub aims: Vec<Aim>,
+    /// The two states that are a position in a plane (`[0, 1]` for the mobile robots), for
+    /// a plot of the closed-loop paths in it; `None` if no two states are.
+    pub plane: Option<[usize; 2]>,
     /// Scalar results.
     pub metrics: Vec<Metric>,
 }

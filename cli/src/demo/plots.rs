@@ -4,9 +4,11 @@
 //! Every scenario gets its value-function evolution V_N on a log scale, its controls over
 //! time (velocity or acceleration profiles, torques), and one plot per named series (maximum
 //! wheel speed, tracking error, velocities, ...), each with every run of the scenario
-//! overlaid. Scenario families add their own: the mobile-robot chapters (`ch3`, `ch4`,
-//! `ch5`) the closed-loop paths in the plane, with orientation arrows when the third state
-//! is the orientation, and the arm (`ch6`) its poses along the loop.
+//! overlaid. Runs whose states include a position in a plane ([`ScenarioRun::plane`]: the
+//! mobile robots, the unicycle, the quadrotor) get their closed-loop paths in it, over what
+//! they aim at (targets, reference paths, obstacles), with orientation arrows when the third
+//! state is the orientation; the arm (`ch6`) gets its poses along the loop. Legends stand
+//! in a column beside the chart, never on the data.
 
 use std::path::Path;
 
@@ -298,7 +300,7 @@ fn has_orientation(run: &ScenarioRun) -> bool {
     })
 }
 
-/// Closed-loop paths in the (x₁, x₂) plane, equal axes, with orientation arrows, over what
+/// Closed-loop paths in the runs' plane ([`ScenarioRun::plane`]), equal axes, with orientation arrows, over what
 /// the runs aim at (reference paths, targets, obstacles); the legend beside the chart.
 fn planar_paths(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
@@ -318,9 +320,12 @@ fn planar_paths(
         );
     }
     let area = legend_beside(area, &entries)?;
+    let Some([a, b]) = runs.first().and_then(|r| r.plane) else {
+        return Ok(());
+    };
     let mut points: Vec<(f64, f64)> = runs
         .iter()
-        .flat_map(|r| (0..=r.record.steps()).map(move |n| (r.record.x(n)[0], r.record.x(n)[1])))
+        .flat_map(|r| (0..=r.record.steps()).map(move |n| (r.record.x(n)[a], r.record.x(n)[b])))
         .collect();
     points.extend(aims.iter().flat_map(|a| aim_extent(a)));
     let (Some((x0, x1)), Some((y0, y1))) = (
@@ -345,10 +350,11 @@ fn planar_paths(
         .y_label_area_size(50)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
+    let names = &runs[0].state_names;
     chart
         .configure_mesh()
-        .x_desc("x₁ [m]")
-        .y_desc("x₂ [m]")
+        .x_desc(format!("{} [m]", names[a]))
+        .y_desc(format!("{} [m]", names[b]))
         .draw()
         .map_err(|e| e.to_string())?;
     for aim in &aims {
@@ -359,7 +365,7 @@ fn planar_paths(
         let c = colour(i);
         let rec = &run.record;
         let pts: Vec<(f64, f64)> = (0..=rec.steps())
-            .map(|n| (rec.x(n)[0], rec.x(n)[1]))
+            .map(|n| (rec.x(n)[a], rec.x(n)[b]))
             .collect();
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
@@ -367,7 +373,7 @@ fn planar_paths(
         chart
             .draw_series(std::iter::once(Circle::new(pts[0], 4, c.filled())))
             .map_err(|e| e.to_string())?;
-        if has_orientation(run) {
+        if [a, b] == [0, 1] && has_orientation(run) {
             // About eight arrows per run, always including the start and the end.
             let n = rec.steps();
             let every = (n / 8).max(1);
@@ -475,8 +481,11 @@ pub fn all(runs: &[ScenarioRun], dir: &Path) -> CliResult<Vec<Plot>> {
         let s = slug(scenario);
         let chapter = scenario.split('-').next().unwrap_or("");
 
-        if matches!(chapter, "ch3" | "ch4" | "ch5")
-            && group.iter().all(|r| r.state_names.len() >= 2)
+        let plane = group.first().and_then(|r| r.plane);
+        if plane.is_some()
+            && group
+                .iter()
+                .all(|r| r.plane == plane && plane.is_some_and(|p| p[1] < r.state_names.len()))
         {
             let file = format!("{s}-paths.svg");
             let title = format!("{scenario}: closed-loop paths");

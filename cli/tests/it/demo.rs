@@ -79,6 +79,7 @@ fn run(scenario: &str, label: &str, x0: [f64; 3], steps: usize) -> ScenarioRun {
             name: "target x* = 0".into(),
             at: [0.0, 0.0],
         }],
+        plane: (!scenario.starts_with("ch6")).then_some([0, 1]),
         metrics: vec![
             Metric {
                 name: "V_N(x0)".into(),

@@ -360,6 +360,7 @@ fn assemble(
             at: [0.0, 0.0],
         }],
         metrics,
+        plane: Some([0, 1]),
     })
 }
 

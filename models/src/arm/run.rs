@@ -533,6 +533,8 @@ fn summarise(
             name: "target x*".into(),
             at: settings.target,
         }],
+        // The joint angles are no position; the poses plot draws the end effector's plane.
+        plane: None,
         metrics,
     }
 }

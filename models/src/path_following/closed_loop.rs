@@ -330,6 +330,7 @@ pub fn run<Q: QpSolver>(
             name: "reference path".into(),
             points: setup.path.polyline(400),
         }],
+        plane: Some([0, 1]),
         record,
         metrics,
     })

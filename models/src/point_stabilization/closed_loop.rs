@@ -214,6 +214,7 @@ pub fn run<Q: TightQp>(
             at: [0.0, 0.0],
         }],
         record,
+        plane: Some([0, 1]),
         metrics,
     })
 }
