@@ -271,3 +271,54 @@ fn every_cold_start_converges_at_defaults() {
     solved(&zoo::quadrotor::problem().unwrap());
     solved(&chain::problem(chain::chain3::Model, 3, chain::WALL).unwrap());
 }
+
+/// The zoo as demo cases (short loops): every cold start is solved at the default settings,
+/// every step of every loop is solved, and the runs name what their plots show (the
+/// unicycle's obstacles are the model's, a planar run's plane indexes its states).
+#[test]
+fn zoo_cases_solve_their_cold_starts_and_loops_at_the_default_settings() {
+    let cases = zoo::cases::cases();
+    assert_eq!(cases.len(), 6);
+    for case in &cases {
+        let run = case.run(nmpc_models::RunLength::Short).unwrap();
+        let metric = |name: &str| run.metric(name).unwrap().value;
+        assert_eq!(metric("cold start solved"), 1.0, "{}", case.label);
+        assert!(metric("cold-start SQP iterations") >= 1.0, "{}", case.label);
+        assert!(
+            run.converged && metric("unsolved steps") == 0.0,
+            "{}",
+            case.label
+        );
+        assert_eq!(
+            run.record.steps(),
+            zoo::cases::SHORT_STEPS,
+            "{}",
+            case.label
+        );
+        assert!(metric("worst solve time") >= metric("median solve time"));
+        assert_eq!(
+            run.state_names.len() * (run.record.steps() + 1),
+            run.record.states.len()
+        );
+        if let Some([a, b]) = run.plane {
+            assert!(a < run.state_names.len() && b < run.state_names.len());
+        }
+    }
+    let unicycle_run = cases
+        .iter()
+        .find(|c| c.scenario == "zoo-unicycle")
+        .unwrap()
+        .run(nmpc_models::RunLength::Short)
+        .unwrap();
+    let obstacles: Vec<[f64; 3]> = unicycle_run
+        .aims
+        .iter()
+        .filter_map(|a| match a {
+            nmpc_models::Aim::Obstacle { centre, radius, .. } => {
+                Some([centre[0], centre[1], *radius])
+            }
+            _ => None,
+        })
+        .collect();
+    assert_eq!(obstacles, unicycle::unicycle::OBSTACLES.to_vec());
+}

@@ -1,4 +1,5 @@
-//! `nmpc demo`: every thesis scenario of the models crate, run in closed loop, with tables
+//! `nmpc demo`: every thesis scenario of the models crate and the problem zoo, run in
+//! closed loop, with tables
 //! in the thesis' layout, a certificate summary, SVG plots and an `index.html`.
 //!
 //! The machinery is generic over [`ScenarioRun`]: tables come from each run's metrics and
@@ -72,6 +73,11 @@ pub fn chapters() -> Vec<Chapter> {
             key: "ch6",
             title: "Chapter 6: the torque-minimising 3R arm",
             cases: nmpc_models::arm::cases(),
+        },
+        Chapter {
+            key: "zoo",
+            title: "Beyond the thesis: the problem zoo",
+            cases: nmpc_models::zoo::cases::cases(),
         },
     ]
 }

@@ -180,9 +180,15 @@ fn legend_beside<'a>(
     let (chart, legend) = area.split_horizontally(width.saturating_sub(LEGEND_WIDTH));
     for (i, (label, style)) in entries.iter().enumerate() {
         let y = 44 + 22 * i as i32;
-        legend
-            .draw(&PathElement::new(vec![(6, y), (30, y)], *style))
-            .map_err(|e| e.to_string())?;
+        if style.filled {
+            legend
+                .draw(&Rectangle::new([(6, y - 6), (30, y + 6)], *style))
+                .map_err(|e| e.to_string())?;
+        } else {
+            legend
+                .draw(&PathElement::new(vec![(6, y), (30, y)], *style))
+                .map_err(|e| e.to_string())?;
+        }
         let text: String = label.chars().take(24).collect();
         legend
             .draw(&Text::new(text, (36, y - 7), ("sans-serif", 13)))
@@ -308,10 +314,13 @@ fn planar_paths(
     runs: &[&ScenarioRun],
 ) -> Result<(), String> {
     let aims = distinct_aims(runs);
-    let mut entries: Vec<(String, ShapeStyle)> = aims
-        .iter()
-        .map(|a| (aim_name(a).to_string(), aim_style(a)))
-        .collect();
+    // One entry per name (several obstacles share one).
+    let mut entries: Vec<(String, ShapeStyle)> = Vec::new();
+    for a in &aims {
+        if !entries.iter().any(|(n, _)| n == aim_name(a)) {
+            entries.push((aim_name(a).to_string(), aim_style(a)));
+        }
+    }
     if runs.len() <= LEGEND_MAX {
         entries.extend(
             runs.iter()

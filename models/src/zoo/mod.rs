@@ -1,6 +1,7 @@
 //! A zoo of standard NMPC problems from the literature, beyond the thesis: each written
 //! here from its published definition (the model's documentation cites it), each with a
-//! cold start and a closed loop ([`Problem`]).
+//! cold start and a closed loop ([`Problem`]), and all of them as scenario cases for
+//! `nmpc demo` ([`cases::cases`]).
 //!
 //! | module | source | nx / nu | what makes it hard |
 //! |---|---|---|---|
@@ -17,6 +18,7 @@ mod quadrotor_model;
 mod unicycle_model;
 
 pub mod cart_pole;
+pub mod cases;
 pub mod chain;
 pub mod cstr;
 pub mod quadrotor;
