@@ -9,12 +9,12 @@
 
 use std::time::Instant;
 
-use nmpc::certificates::estimate::{estimate, ColdStarts, EstimatorSettings, Sampling, StateBox};
-use nmpc::certificates::exact::to_f64;
-use nmpc::certificates::point_stabilization::{
+use nmpc::RiccatiQp;
+use nmpc_certify::estimate::{estimate, ColdStarts, EstimatorSettings, Sampling, StateBox};
+use nmpc_certify::exact::to_f64;
+use nmpc_models::point_stabilization::certificate::{
     MecanumRobot, PointStabilization, PointStabilizationCertificate, PositionBox,
 };
-use nmpc::RiccatiQp;
 use nmpc_models::point_stabilization::{Setup, Weights};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

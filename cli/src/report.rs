@@ -1,10 +1,10 @@
 //! A printable result: named sections of certificate [`Figure`]s and small tables, shown
 //! as aligned text for people or as JSON for programs.
 //!
-//! The numbers themselves always come from the library (`nmpc::certificates` and the
-//! scenario runs); this module only lays them out.
+//! The numbers themselves always come from the library (`nmpc_certify`, the chapters'
+//! certificates in `nmpc_models` and the scenario runs); this module only lays them out.
 
-use nmpc_runtime::certificates::{figures_to_json, Figure, FigureValue};
+use nmpc_certify::{figures_to_json, Figure, FigureValue};
 use serde_json::{json, Map, Value};
 
 /// A table: named columns, rows of values. In JSON it is an array of objects keyed by the

@@ -1,7 +1,7 @@
 //! Run-time side of nmpc: the [`Model`] trait that generated code implements, the optimal
 //! control problem ([`Ocp`]), the multiple-shooting SQP solver ([`Sqp`]) with its QP
-//! backends ([`qp`]), closed-loop simulation ([`closed_loop`]) and the stability
-//! certificates of the thesis (cargo feature `certificates`, on by default).
+//! backends ([`qp`]) and closed-loop simulation ([`closed_loop`]). Stability certificates
+//! (α_N, estimated growth bounds, the closed-loop monitor) are the crate `nmpc-certify`.
 //!
 //! ```text
 //! Model ──> Ocp (horizon, bounds, per-stage parameters)
@@ -64,8 +64,6 @@
 //! ```
 #![warn(missing_docs)]
 
-#[cfg(feature = "certificates")]
-pub mod certificates;
 pub mod closed_loop;
 pub mod controller;
 pub mod layout;

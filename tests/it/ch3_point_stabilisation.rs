@@ -6,9 +6,9 @@
 
 use std::f64::consts::PI;
 
-use nmpc::certificates::point_stabilization::MecanumRobot;
-use nmpc::certificates::BigRational;
 use nmpc::{ClarabelQp, Model, RiccatiQp};
+use nmpc_certify::BigRational;
+use nmpc_models::point_stabilization::certificate::MecanumRobot;
 use nmpc_models::point_stabilization::closed_loop::{certificate, run, RunOptions};
 use nmpc_models::point_stabilization::kinematics::exact_step;
 use nmpc_models::point_stabilization::table::{
@@ -487,8 +487,8 @@ fn all_cases_converge_and_print_their_figures() {
 /// dynamics move its figures by that much, the model cannot be held to more.
 #[test]
 fn table_3_2_analogue_from_the_experiments_initial_states() {
-    use nmpc::certificates::exact::{parse_decimal, to_f64};
-    use nmpc::certificates::point_stabilization::PointStabilization;
+    use nmpc_certify::exact::{parse_decimal, to_f64};
+    use nmpc_models::point_stabilization::certificate::PointStabilization;
     use nmpc_models::point_stabilization::closed_loop::value_ratio;
     use nmpc_models::point_stabilization::{EXPERIMENT_INITIAL_CONDITIONS, TABLE_3_2};
     let setup = Setup::thesis();

@@ -4,10 +4,10 @@
 //! loops (convergence, admissibility between samples, bounds, decrease of V, empirical α,
 //! the certified horizon, the 6-state model, backend agreement).
 
-use nmpc::certificates::admissible::{AxisLimits, PlanarAdmissibleSet};
-use nmpc::certificates::continuous::{growth_bound, maneuver_times, Part1Reading};
 use nmpc::prelude::*;
 use nmpc::{ClarabelSettings, OwnedSolution, RiccatiSettings};
+use nmpc_models::acceleration::admissible::{AxisLimits, PlanarAdmissibleSet};
+use nmpc_models::acceleration::certificate::{growth_bound, maneuver_times, Part1Reading};
 use nmpc_models::acceleration::*;
 use nmpc_models::{RunLength, ScenarioRun};
 

@@ -3,8 +3,8 @@
 //! reference control against the exact kinematics, the path fits against the true paths,
 //! the certificate figures, and the closed loops of §5.5.2 (sinusoid and via points).
 
-use nmpc::certificates::path_following::{Polyline, ReferencePath, Sinusoid};
 use nmpc::{ClarabelQp, ClarabelSettings, Model, RiccatiQp, SqpMode, SqpSettings};
+use nmpc_models::path_following::certificate::{Polyline, ReferencePath, Sinusoid};
 use nmpc_models::path_following::closed_loop::{certificate, settings, THETA_TOLERANCE};
 use nmpc_models::path_following::{
     augmented, cases, run, LocalPolynomial, Path, RunOptions, Setup, SHORT_STEPS, SINUSOID,

@@ -1,4 +1,4 @@
-//! The growth-bound estimator (`certificates::estimate`) on the thesis' systems, against
+//! The growth-bound estimator (`nmpc_certify::estimate`) on the thesis' systems, against
 //! the chapters' proofs where they exist and against closed loops where they do not:
 //! - ch. 3 with weights satisfying (3.6): every sampled V_k/ℓ* lies below the analytic γ_k
 //!   of (3.12) at the certified maneuver length;
@@ -10,16 +10,16 @@
 
 use std::f64::consts::PI;
 
-use nmpc::certificates::estimate::{
+use nmpc::{RiccatiQp, SqpSettings};
+use nmpc_certify::estimate::{
     check_closed_loops, estimate, EstimatorSettings, GrowthEstimate, Sampling, StateBox,
 };
-use nmpc::certificates::exact::to_f64;
-use nmpc::certificates::path_following::ReferencePath;
-use nmpc::certificates::point_stabilization::{
+use nmpc_certify::exact::to_f64;
+use nmpc_models::arm::{ArmSettings, Formulation, Objective};
+use nmpc_models::path_following::certificate::ReferencePath;
+use nmpc_models::point_stabilization::certificate::{
     MecanumRobot, PointStabilization, PointStabilizationCertificate, PositionBox,
 };
-use nmpc::{RiccatiQp, SqpSettings};
-use nmpc_models::arm::{ArmSettings, Formulation, Objective};
 use nmpc_models::point_stabilization::{table_3_1, Setup, Weights};
 
 fn holonomic_box() -> StateBox {
@@ -234,7 +234,7 @@ struct PathFamily {
     setup: nmpc_models::path_following::Setup,
 }
 
-impl nmpc::certificates::estimate::ProblemFamily<nmpc_models::path_following::augmented::Model>
+impl nmpc_certify::estimate::ProblemFamily<nmpc_models::path_following::augmented::Model>
     for PathFamily
 {
     type Error = nmpc_models::ScenarioError;

@@ -2,12 +2,12 @@
 //! robot.
 
 use clap::{Args, ValueEnum};
-use nmpc_runtime::certificates::admissible::AxisLimits;
-use nmpc_runtime::certificates::continuous::{
-    growth_bound, maneuver_times, AccelerationCertificate, ContinuousHorizonSearch,
-    HorizonSearchSettings, ManeuverTimes, Part1Reading, Verdict,
+use nmpc_certify::continuous::{ContinuousHorizonSearch, HorizonSearchSettings, Verdict};
+use nmpc_certify::FigureValue;
+use nmpc_models::acceleration::admissible::AxisLimits;
+use nmpc_models::acceleration::certificate::{
+    growth_bound, maneuver_times, AccelerationCertificate, ManeuverTimes, Part1Reading,
 };
-use nmpc_runtime::certificates::FigureValue;
 
 use super::{
     bad_parameter, comparison_table, new_report, number, param, shown, text, Comparison, OutputArgs,

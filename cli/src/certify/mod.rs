@@ -7,10 +7,11 @@
 //! | `acceleration` | ch. 4, Prop. 2 | t_k, t_m, t_n, B(∞), T̂ under each reading of (4.16), α_{T,δ} per T |
 //! | `model` | any model, §2.2.2–2.2.3 | estimated γ̂_k, α_N, the shortest N with α_N > 0, (2.38), a convergence table ([`model`]) |
 //!
-//! Every number comes from `nmpc_runtime::certificates`; this module parses parameters,
-//! calls the certificate functions and arranges their [`Figure`]s (and a few tables of
-//! sequences) in a [`Report`]. With the thesis' parameters (the defaults) each report also
-//! compares with the figures the thesis prints and explains where and why they differ.
+//! Every number comes from the library (`nmpc_certify`, and the chapters' closed forms in
+//! `nmpc_models::*::certificate`); this module parses parameters, calls the certificate
+//! functions and arranges their [`Figure`]s (and a few tables of sequences) in a
+//! [`Report`]. With the thesis' parameters (the defaults) each report also compares with
+//! the figures the thesis prints and explains where and why they differ.
 
 mod acceleration;
 pub mod model;
@@ -18,8 +19,8 @@ mod path_following;
 mod point_stabilization;
 
 use clap::{Args, Subcommand};
-use nmpc_runtime::certificates::exact::parse_decimal;
-use nmpc_runtime::certificates::{BigRational, CertificateError, Figure, FigureValue};
+use nmpc_certify::exact::parse_decimal;
+use nmpc_certify::{BigRational, CertificateError, Figure, FigureValue};
 
 use crate::error::{CliError, CliResult};
 use crate::report::{Report, Table};
@@ -118,7 +119,7 @@ pub struct Decimal {
 impl Decimal {
     /// The value as the nearest double.
     pub fn to_f64(&self) -> f64 {
-        nmpc_runtime::certificates::exact::to_f64(&self.value)
+        nmpc_certify::exact::to_f64(&self.value)
     }
 }
 

@@ -1,6 +1,6 @@
 //! `nmpc certify model --model FILE.rs --config controller.toml`: estimated growth bounds
 //! γ̂_k, α_N and the shortest stabilising horizon for any model
-//! (`nmpc_runtime::certificates::estimate`).
+//! (`nmpc_certify::estimate`).
 //!
 //! The command cannot evaluate a model given as a file in-process (its kernels are
 //! generated Rust), so it exports the model with `nmpc export` into a work directory, adds
@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use clap::Args;
-use nmpc_runtime::certificates::FigureValue;
+use nmpc_certify::FigureValue;
 use plotters::prelude::*;
 use quote::{format_ident, quote};
 use serde_json::Value;
@@ -82,7 +82,7 @@ pub fn certify_example(package: &str) -> String {
         //! on the state bounds of its configuration, printed as JSON.
 
         use #krate::{config, Backend, Model, NX};
-        use nmpc_runtime::certificates::estimate::{
+        use nmpc_certify::estimate::{
             check_closed_loops, estimate_config, EstimatorSettings, Sampling, StateBox,
         };
         use nmpc_runtime::ControllerConfig;
@@ -250,23 +250,24 @@ fn check_state_bounds(path: &Path) -> CliResult {
     Ok(())
 }
 
-/// Adds the estimator to the exported crate: the runtime with its `certificates` feature
-/// as a dev-dependency (features of one package unify, so the example sees it; the
-/// library itself still builds without it) and `examples/certify.rs`.
+/// Adds the estimator to the exported crate: `nmpc-certify` (this repository's, beside the
+/// runtime the crate depends on) as a dev-dependency, so that only the example builds it
+/// and the controller library stays free of it, and `examples/certify.rs`.
 fn add_certify_example(dir: &Path, package: &str) -> CliResult {
     let io = |p: &Path, e: std::io::Error| CliError::failure(format!("{}: {e}", p.display()));
+    let certify = export::repository_root().join("certify");
+    if !certify.join("Cargo.toml").is_file() {
+        return Err(CliError::failure(format!(
+            "this repository's nmpc-certify is not at {} any more",
+            certify.display()
+        )));
+    }
     let manifest = dir.join("Cargo.toml");
     let text = std::fs::read_to_string(&manifest).map_err(|e| io(&manifest, e))?;
-    let runtime = text
-        .lines()
-        .find(|l| l.starts_with("nmpc-runtime = "))
-        .ok_or_else(|| {
-            CliError::failure("the exported Cargo.toml has no nmpc-runtime dependency")
-        })?;
-    let dev = runtime
-        .replace(", default-features = false", "")
-        .replace(", features = [\"clarabel\"]", "")
-        .replace(" }", ", features = [\"certificates\"] }");
+    let dev = format!(
+        "nmpc-certify = {{ path = {} }}",
+        export::files::toml_string(&certify.display().to_string())
+    );
     let text = format!("{text}\n# Added by `nmpc certify model`.\n[dev-dependencies]\n{dev}\n");
     std::fs::write(&manifest, text).map_err(|e| io(&manifest, e))?;
     let example = dir.join("examples/certify.rs");

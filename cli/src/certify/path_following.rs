@@ -1,12 +1,12 @@
 //! `nmpc certify path-following`: Proposition 4 for the two paths of §5.5.
 
 use clap::{Args, ValueEnum};
-use nmpc_runtime::certificates::discrete::HorizonSearch;
-use nmpc_runtime::certificates::path_following::{
+use nmpc_certify::discrete::HorizonSearch;
+use nmpc_certify::FigureValue;
+use nmpc_models::path_following::certificate::{
     check_weights, maneuver_lengths, DMaxReading, PathFollowing, Polyline, Rectangle,
     ReferencePath, Sinusoid,
 };
-use nmpc_runtime::certificates::FigureValue;
 
 use super::point_stabilization::alpha_table;
 use super::{

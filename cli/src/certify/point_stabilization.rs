@@ -3,12 +3,12 @@
 use std::cmp::Ordering;
 
 use clap::Args;
-use nmpc_runtime::certificates::discrete::GrowthSequence;
-use nmpc_runtime::certificates::exact::to_f64;
-use nmpc_runtime::certificates::point_stabilization::{
+use nmpc_certify::discrete::GrowthSequence;
+use nmpc_certify::exact::to_f64;
+use nmpc_certify::FigureValue;
+use nmpc_models::point_stabilization::certificate::{
     check_weights, MecanumRobot, PointStabilization, PointStabilizationCertificate, PositionBox,
 };
-use nmpc_runtime::certificates::FigureValue;
 
 use super::{
     bad_parameter, comparison_table, decimal, new_report, number, param, shown, text, Comparison,
@@ -236,8 +236,8 @@ fn estimate_section(
     k_m: u64,
     samples: usize,
 ) -> CliResult<Section> {
+    use nmpc_certify::estimate::{estimate, EstimatorSettings, Sampling, StateBox};
     use nmpc_models::point_stabilization::{Setup, Weights};
-    use nmpc_runtime::certificates::estimate::{estimate, EstimatorSettings, Sampling, StateBox};
     if a.no_wheel_limit || a.x1_bar != a.x2_bar {
         return Err(CliError::usage(
             "--estimate solves the thesis OCP: it needs the wheel-speed limit and x̄₁ = x̄₂",

@@ -3,9 +3,9 @@
 //! summary (the thesis' certified figures against ours, and the relaxed Lyapunov
 //! inequality (2.37) checked along every closed loop).
 
+use nmpc_certify::monitor::{LyapunovMonitor, MonitorSettings};
+use nmpc_certify::FigureValue;
 use nmpc_models::ScenarioRun;
-use nmpc_runtime::certificates::monitor::{LyapunovMonitor, MonitorSettings};
-use nmpc_runtime::certificates::FigureValue;
 
 use crate::certify;
 use crate::error::CliResult;
@@ -240,9 +240,7 @@ fn figure(report: &Report, section: &str, key: &str) -> String {
         .find(|s| s.key == section)
         .and_then(|s| s.figures.iter().find(|f| f.key == key))
         .map(|f| match &f.value {
-            FigureValue::Exact(q) => {
-                FigureValue::Real(nmpc_runtime::certificates::exact::to_f64(q)).to_string()
-            }
+            FigureValue::Exact(q) => FigureValue::Real(nmpc_certify::exact::to_f64(q)).to_string(),
             v => v.to_string(),
         })
         .unwrap_or_else(|| "-".into())

@@ -71,7 +71,7 @@ pub struct ExportArgs {
 pub const MARKER: &str = ".nmpc-export";
 
 /// This repository's root, as known when the binary was built.
-fn repository_root() -> PathBuf {
+pub(crate) fn repository_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .map(Path::to_path_buf)

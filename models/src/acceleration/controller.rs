@@ -1,7 +1,7 @@
 //! The regulation OCP (4.10) of §4.3 for either model: bounds, admissible-set rows, the
 //! intersample tightening and the orientation restriction, built from one settings value.
 
-use nmpc::certificates::admissible::{AxisLimits, PlanarAdmissibleSet};
+use crate::acceleration::admissible::{AxisLimits, PlanarAdmissibleSet};
 use nmpc::{Ocp, OcpError};
 
 use super::{double_integrator, robot};

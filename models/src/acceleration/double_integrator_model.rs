@@ -27,13 +27,13 @@ use nmpc::prelude::*;
 ///   scale of qᵢ (the bound holds axis by axis), so this choice loses no generality for the
 ///   certificate.
 /// - Admissible set of §4.2.3 (the viability kernel, see
-///   [`nmpc::certificates::admissible`]): per axis (x, v, ā),
+///   [`crate::acceleration::admissible`]): per axis (x, v, ā),
 ///   `−x̄ ≤ x + v|v|/(2ā) ≤ x̄` with |x| ≤ x̄, |v| ≤ v̄. The model imposes it through the
 ///   one-sided pair
 ///   `g⁺ = x + max(v, 0)²/(2ā) ≤ x̄` and `g⁻ = x − min(v, 0)²/(2ā) ≥ −x̄`,
 ///   written as x ± (v² ± v|v|)/(4ā). For v ≥ 0 the first is the stopping position and the
 ///   second is the position bound; for v ≤ 0 the other way round; so the two describe
-///   exactly the same set (tested against the certificates module), but each function is
+///   exactly the same set (tested against `acceleration::admissible`), but each function is
 ///   convex (g⁺) or concave (g⁻) and C¹, so the SQP's linearisations are outer
 ///   approximations and the constraint Hessians ν∇²g are positive semidefinite for the
 ///   multiplier sign of the active side, whereas the two-sided stopping-position form

@@ -14,7 +14,7 @@
 //! # The OCP (4.10)
 //! [`RegulationSettings`] builds it: |uᵢ| ≤ āᵢ = 1 m/s², |xᵢ| ≤ x̄ᵢ = 1 m, |x_{i+3}| ≤ v̄ᵢ =
 //! 1 m/s, and (4.10c) x(t) ∈ A as path constraints. A is the viability kernel of §4.2.3
-//! (derived and proven in [`nmpc::certificates::admissible`]): per axis
+//! (derived and proven in [`admissible`]): per axis
 //! −x̄ ≤ x + v|v|/(2ā) ≤ x̄, |x| ≤ x̄, |v| ≤ v̄. An OCP constrains the states x₀..x_N only, and
 //! x₀ is the measurement, so the rows are imposed on x₁..x_{N−1} as path constraints and
 //! on x_N as terminal constraints, while their bounds on x₀ are left open (a measurement
@@ -25,7 +25,7 @@
 //! a step of length τ, s(t) = x + v|v|/(2ā) has ṡ = v(1 + u/ā) ≥ 0 while v > 0 and ṡ ≤ 0
 //! while v < 0, so on a step where v keeps its sign s and x are monotone and their extremes
 //! are the samples; where v changes sign (say from + to −) the largest s and x are both the
-//! peak position x(t_c) = s(t_c). The certificates module bounds that peak by the samples'
+//! peak position x(t_c) = s(t_c). [`admissible`] bounds that peak by the samples'
 //! limit plus ε = āτ²σ⁵/2 (σ = (√5 − 1)/2; ε = 4.51·10⁻⁴ m for ā = 1, τ = 0.1 s). So
 //! [`Tightening::IntersampleBound`] (the default) imposes the rows with x̄ − ε on x₁..x_N:
 //! every predicted *continuous* trajectory then lies in A. Velocities are linear over a
@@ -49,14 +49,14 @@
 //! OCP (tested on a grid of states).
 //!
 //! # Stability certificate (§4.5.1)
-//! The thesis reports T̂ = 2.45 s from (4.20). The certificates module finds
+//! The thesis reports T̂ = 2.45 s from (4.20). The chapter's [`certificate`] finds
 //! T̂ = 8.04 s with (4.16) as printed and 9.86 s with the derived (valid) Part I; the
 //! printed Part I is not a bound of the maneuver's cost (see
-//! [`nmpc::certificates::continuous`]). The runs use N = 25 (T = 2.5 s, the thesis'
+//! [`certificate`]). The runs use N = 25 (T = 2.5 s, the thesis'
 //! horizon, not certified by either reading: α_{2.5,0.1} < 0) and one run uses N = 81
 //! (T = 8.1 s ≥ 8.04 s, certified by the printed formulas); every run records α_{T,δ} of both
 //! readings and checks the relaxed Lyapunov inequality (2.42) along the closed loop with
-//! the certificates' monitor (V_T(x_{n+1}) ≤ V_T(x_n) − α∫₀^δ ℓ, ∫₀^δ ℓ being the
+//! the monitor of `nmpc_certify` (V_T(x_{n+1}) ≤ V_T(x_n) − α∫₀^δ ℓ, ∫₀^δ ℓ being the
 //! integrated running cost of the applied control, the model's stage cost).
 //!
 //! # The 6-state model
@@ -84,6 +84,8 @@
 //! N = 81; the 6-state model with fixed orientation from
 //! the second state; and the free-orientation run from [`FREE_ORIENTATION_START`].
 
+pub mod admissible;
+pub mod certificate;
 mod controller;
 mod double_integrator_model;
 pub mod plant;

@@ -3,7 +3,7 @@
 //! admissibility margin checked at every fine instant, i.e. *between* the samples that the
 //! OCP constrains.
 
-use nmpc::certificates::admissible::PlanarAdmissibleSet;
+use crate::acceleration::admissible::PlanarAdmissibleSet;
 
 /// Classical RK4 over one interval of length `dt` in `substeps` equal steps, for
 /// ẋ = rhs(x) (the control is captured by `rhs`), calling `visit` at every fine instant

@@ -1,13 +1,13 @@
 //! The closed loops of §4.5.2 (Figs. 4.4-4.6) and their records, series and metrics.
 
-use nmpc::certificates::admissible::PlanarAdmissibleSet;
-use nmpc::certificates::continuous::{growth_bound, maneuver_times, Part1Reading};
-use nmpc::certificates::monitor::{check_relaxed_lyapunov, MonitorSettings};
-use nmpc::certificates::quadrature::QuadratureSettings;
+use crate::acceleration::admissible::PlanarAdmissibleSet;
+use crate::acceleration::certificate::{growth_bound, maneuver_times, Part1Reading};
 use nmpc::{
     simulate_with_plant, ClosedLoopRecord, Model, QpSolver, RiccatiQp, RiccatiSettings, Simulation,
     Sqp, SqpSettings,
 };
+use nmpc_certify::monitor::{check_relaxed_lyapunov, MonitorSettings};
+use nmpc_certify::quadrature::QuadratureSettings;
 
 use super::controller::{Orientation, RegulationSettings};
 use super::plant::{distance_to_boundary, integrate, planar_margin};
@@ -31,8 +31,8 @@ pub const PLANT_SUBSTEPS: usize = 100;
 /// set A_ε (the thesis' Fig. 4.4 shows four states in A but prints none):
 /// a far corner at rest; a state moving away from the origin at 0.99 m/s whose braking
 /// stop is 1 cm inside the barrier; a state at the speed bound heading to the wall (the
-/// certificates' overshooting barrier state (−0.5, −1) moved 1 cm inward); and one
-/// heading across with a braking stop 1.2 cm inside the barrier of the other axis.
+/// overshooting barrier state (−0.5, −1) of the admissible-set tests moved 1 cm inward);
+/// and one heading across with a braking stop 1.2 cm inside the barrier of the other axis.
 pub const INITIAL_CONDITIONS: [[f64; 4]; 4] = [
     [-0.95, 0.95, 0.0, 0.0],
     [0.5, -0.3, 0.99, 0.2],

@@ -3,12 +3,12 @@
 
 use std::cell::RefCell;
 
-use nmpc::certificates::discrete::HorizonSearch;
-use nmpc::certificates::path_following::{
+use crate::path_following::certificate::{
     maneuver_lengths, DMaxReading, PathFollowing, Rectangle, ReferencePath,
 };
 use nmpc::closed_loop::simulate_with_update;
 use nmpc::{QpSolver, Simulation, SqpSettings, StopReason};
+use nmpc_certify::discrete::HorizonSearch;
 
 use super::augmented;
 use super::reference::nearest_parameter;
@@ -78,7 +78,7 @@ pub fn tracking_error(path: &dyn ReferencePath, z: &[f64]) -> f64 {
 /// the largest distance from X to the nearest path point (what the maneuver covers), and
 /// N̂ = min{N : α_N > 0} (exact arithmetic).
 pub fn certificate(setup: &Setup) -> Result<(u64, u64, Option<usize>), ScenarioError> {
-    let err = |e: nmpc::certificates::CertificateError| ScenarioError(e.to_string());
+    let err = |e: nmpc_certify::CertificateError| ScenarioError(e.to_string());
     let (b1, b2) = setup.position_bounds;
     let rect = Rectangle {
         x1: (b1[0], b1[1]),

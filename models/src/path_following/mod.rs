@@ -6,11 +6,11 @@
 //!   reference control (5.5). The path enters as run-time parameters (a local polynomial
 //!   per stage), so one generated model follows any path.
 //! - [`reference`](mod@reference) and [`fit`]: the paths (the sinusoid (5.22) and the via-point polyline
-//!   (5.23), both from `nmpc::certificates::path_following`) and their polynomial
+//!   (5.23), both from [`certificate`]) and their polynomial
 //!   approximations, refitted at every sample: per stage for the sinusoid, the thesis'
 //!   regression (5.24) over the next M = N points with Δθ = v̄τ for the via points.
 //! - [`setup`]: the OCP (5.8) with Z = X × [θ̄, 0], W = U × [0, v̄], v̄ from (5.6)
-//!   (`certificates::path_following::v_bar`: 0.4 for the sinusoid, 2 for the square).
+//!   ([`certificate::v_bar`]: 0.4 for the sinusoid, 2 for the square).
 //! - [`closed_loop`]: closed loops from θ₀ = argmin_θ ‖x₀ − p(θ)‖ until θ = 0 is reached,
 //!   with the tracking error against the true path, the path-approximation error, V_N and
 //!   the relaxed Lyapunov inequality (monitor), and Proposition 4's k_m, k_n and N̂.
@@ -50,6 +50,7 @@
 
 mod augmented_model;
 
+pub mod certificate;
 pub mod closed_loop;
 pub mod fit;
 pub mod reference;

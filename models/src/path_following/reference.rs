@@ -1,7 +1,7 @@
 //! The reference paths of §5.5.2 and how they become the model's per-stage polynomial
 //! parameters at every sample.
 
-use nmpc::certificates::path_following::{Polyline, ReferencePath, Sinusoid};
+use crate::path_following::certificate::{Polyline, ReferencePath, Sinusoid};
 
 use super::fit::{chebyshev_points, LocalPolynomial};
 use crate::ScenarioError;

@@ -1,11 +1,11 @@
 //! The MPFC problems of §5.5.2 (sinusoid and via points): horizon, sampling time,
 //! weights, sets Z and W, the path and its approximation, and the solver.
 
-use nmpc::certificates::exact::parse_decimal;
-use nmpc::certificates::path_following::{check_weights, v_bar, Polyline, ReferencePath, Sinusoid};
-use nmpc::certificates::point_stabilization::WeightCheck;
-use nmpc::certificates::BigRational;
+use crate::path_following::certificate::{check_weights, v_bar, Polyline, ReferencePath, Sinusoid};
+use crate::point_stabilization::certificate::WeightCheck;
 use nmpc::{Ocp, QpSolver, Sqp, SqpSettings};
+use nmpc_certify::exact::parse_decimal;
+use nmpc_certify::BigRational;
 
 use super::augmented;
 use super::fit::LocalPolynomial;
@@ -72,7 +72,7 @@ pub struct Setup {
     pub lambda: (f64, f64),
 }
 
-/// The path-speed bound v̄ of (5.6) from `certificates::path_following::v_bar`, on a grid
+/// The path-speed bound v̄ of (5.6) from [`v_bar`](super::certificate::v_bar), on a grid
 /// of 20 001 parameter values.
 pub fn path_speed_bound(path: &Path, u_bar: [f64; 3], tau: f64) -> Result<f64, ScenarioError> {
     v_bar(path, u_bar, tau, 20_001).map_err(|e| ScenarioError(e.to_string()))

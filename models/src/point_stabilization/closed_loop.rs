@@ -1,12 +1,12 @@
 //! Closed loops of §3.5: stabilise the robot from x₀ until ‖x(n)‖ ≤ 0.05, record the
 //! value function, the wheel speeds and the relaxed Lyapunov inequality (2.37).
 
-use nmpc::certificates::exact::{parse_decimal, to_f64};
-use nmpc::certificates::monitor::{check_records, MonitorReport, MonitorSettings};
-use nmpc::certificates::point_stabilization::{
+use crate::point_stabilization::certificate::{
     MecanumRobot, PointStabilization, PointStabilizationCertificate, PositionBox,
 };
 use nmpc::{simulate, ClosedLoopRecord, Simulation, SqpSettings};
+use nmpc_certify::exact::{parse_decimal, to_f64};
+use nmpc_certify::monitor::{check_records, MonitorReport, MonitorSettings};
 
 use super::kinematics::max_wheel_speed;
 use super::setup::{tight_qp_settings, tight_settings, Setup, TightQp};
@@ -48,7 +48,7 @@ impl Default for RunOptions {
 /// are read exactly from their shortest decimal forms (λ = 0.05, τ = 0.025:
 /// ᾱ₂ = 321/25921 ≈ 0.012384 at k_m = 161, which is admissible, so α₂ = ᾱ₂).
 pub fn certificate(setup: &Setup) -> Result<PointStabilizationCertificate, ScenarioError> {
-    let err = |e: nmpc::certificates::CertificateError| ScenarioError(e.to_string());
+    let err = |e: nmpc_certify::CertificateError| ScenarioError(e.to_string());
     let l = parse_decimal(&format!("{}", setup.lambda)).map_err(err)?;
     let t = parse_decimal(&format!("{}", setup.tau)).map_err(err)?;
     let params = PointStabilization::new(l, t).map_err(err)?;

@@ -18,11 +18,19 @@ use nmpc::prelude::*;
 pub mod holonomic {
     /// Number of run-time parameters: τ, q₁..q₃, r₁..r₃.
     pub const NP: usize = 7;
-    /// Half the wheel base length a plus half the wheel base width b of the
-    /// Summit-XL-Steel (§3.5): a + b = 0.223 m + 0.205 m.
-    pub const A_PLUS_B: f64 = 0.223 + 0.205;
+    /// Half the wheel base length a of the Summit-XL-Steel (§3.5), in m. The robot's data
+    /// are kept here, in the model, and nowhere else: the chapter's certificate
+    /// (`MecanumRobot::SUMMIT_XL_STEEL`) is built from these constants.
+    pub const HALF_LENGTH: f64 = 0.223;
+    /// Half the wheel base width b of the Summit-XL-Steel (m).
+    pub const HALF_WIDTH: f64 = 0.205;
+    /// a + b, the lever arm of the angular speed in the wheel speeds (2.46).
+    pub const A_PLUS_B: f64 = HALF_LENGTH + HALF_WIDTH;
     /// Wheel radius r of the Summit-XL-Steel (m).
     pub const WHEEL_RADIUS: f64 = 0.127;
+    /// Wheel-speed limit ū_w of the Summit-XL-Steel (rad/s), the bound of (3.1) on the
+    /// path constraints [`wheel_speeds`] (imposed as run-time bounds by the OCP).
+    pub const MAX_WHEEL_SPEED: f64 = 12.0;
 
     /// Exact discretisation (2.47)–(2.48): `x⁺ = x + R_e(τ, x₃, u₃) u` with
     /// `R_e = [[S, C, 0], [−C, S, 0], [0, 0, τ]]`, `S = (sin(x₃+τu₃) − sin x₃)/u₃`,

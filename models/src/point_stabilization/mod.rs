@@ -13,7 +13,7 @@
 //!   admissible), and the search for weights that reproduce it.
 //! - [`closed_loop`]: the closed loops of §3.5.1 until ‖x(n)‖ ≤ 0.05, with the wheel-speed
 //!   series, the value function, the relaxed Lyapunov inequality (2.37) checked by
-//!   `nmpc::certificates::monitor` against Theorem 3.1's certified α₂, and the sweeps of
+//!   `nmpc_certify::monitor` against Theorem 3.1's certified α₂, and the sweeps of
 //!   Figs. 3.3–3.4 ([`cases`]).
 //!
 //! # Choices where the thesis is silent or inconsistent
@@ -48,6 +48,7 @@
 
 mod holonomic_model;
 
+pub mod certificate;
 pub mod closed_loop;
 pub mod kinematics;
 pub mod setup;

@@ -3,10 +3,10 @@
 
 use std::f64::consts::PI;
 
-use nmpc::certificates::exact::parse_decimal;
-use nmpc::certificates::point_stabilization::{check_weights, WeightCheck};
-use nmpc::certificates::BigRational;
+use crate::point_stabilization::certificate::{check_weights, WeightCheck};
 use nmpc::{Ocp, QpSolver, Sqp, SqpSettings};
+use nmpc_certify::exact::parse_decimal;
+use nmpc_certify::BigRational;
 
 use super::holonomic;
 use crate::ScenarioError;
@@ -46,7 +46,7 @@ impl Weights {
         }
     }
 
-    /// Checks assumption (3.6) exactly (`certificates::point_stabilization::check_weights`),
+    /// Checks assumption (3.6) exactly ([`check_weights`](super::certificate::check_weights)),
     /// reading every weight and λ as the shortest decimal that prints it (so `0.025` is
     /// 1/40, not the nearest double).
     pub fn check_assumption_3_6(&self, lambda: f64) -> Result<WeightCheck, ScenarioError> {
@@ -92,7 +92,7 @@ impl Setup {
             tau: 0.025,
             weights: Weights::table_3_1(0.05),
             lambda: 0.05,
-            wheel_limit: 12.0,
+            wheel_limit: holonomic::MAX_WHEEL_SPEED,
             position_bound: 2.0,
         }
     }

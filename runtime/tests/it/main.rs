@@ -1,12 +1,9 @@
 //! The runtime's integration tests, one binary with a module per topic (run one topic with
-//! `cargo test -p nmpc-runtime --test it certificates::`, say).
+//! `cargo test -p nmpc-runtime --test it sqp::`, say).
 //!
 //! The modules that compare against or use the `clarabel` backend are compiled only with
-//! the `clarabel` feature, the certificates' tests only with `certificates` (both on by
-//! default).
+//! the `clarabel` feature (on by default).
 
-#[cfg(feature = "certificates")]
-mod certificates;
 mod controller;
 mod fixture_derivatives;
 mod fixtures;

@@ -2,11 +2,9 @@
 //! and ℓ* are quadratic forms from the Riccati recursion, and a saturated scalar problem
 //! whose V_2 is known in closed form.
 
-use nmpc_runtime::certificates::discrete::alpha_f64;
-use nmpc_runtime::certificates::estimate::{
-    check_closed_loops, estimate, EstimatorSettings, Sampling, StateBox,
-};
-use nmpc_runtime::certificates::CertificateError;
+use nmpc_certify::discrete::alpha_f64;
+use nmpc_certify::estimate::{check_closed_loops, estimate, EstimatorSettings, Sampling, StateBox};
+use nmpc_certify::CertificateError;
 use nmpc_runtime::{Model, Ocp, RiccatiQp, RiccatiSettings, SolveStatus, SqpSettings, TimeDomain};
 
 /// `x⁺ = A x + B u`, `ℓ = xᵀ diag(q) x + r u²` on two states and one control, without

@@ -17,7 +17,7 @@
 //! i ≤ k_m + 1; and γ_i = i for all i ≤ N makes α_N of (2.36) *exactly* 0
 //! (∏_{k=2}^N k − ∏_{k=2}^N (k−1) = (N−1)!(N−1)). Hence α_N = 0 for every N ≤ k_m + 1,
 //! and N̂ ≥ k_m + 2 whatever λ, λ̂. Floating-point evaluation returns ±2.2e-16 at some of
-//! these N; the exact arithmetic of [`discrete`](super::discrete) does not.
+//! these N; the exact arithmetic of [`discrete`](nmpc_certify::discrete) does not.
 //!
 //! # Maneuver lengths (5.15)
 //! k_m = max{k_{m,tran}, k_{m,rot}}, k_{m,tran} = ⌈d_max/(τ·min{ū₁, ū₂})⌉,
@@ -34,14 +34,16 @@
 //! For paths of constant orientation (both thesis scenarios) u_ref is linear in v and
 //! v̄ = min_θ min_i ū_i / |[R(p₃)ᵀp′(θ)]_i|.
 
-use super::discrete::{GrowthSequence, HorizonSearch};
-use super::exact::{check_positive, int, parse_decimal};
-use super::point_stabilization::{maneuver_steps, WeightCheck};
-use super::{BigRational, CertificateError, Figure, FigureValue};
-use nmpc_special::sinc;
+use std::f64::consts::PI;
+
+use nmpc::sinc;
+use nmpc_certify::discrete::{GrowthSequence, HorizonSearch};
+use nmpc_certify::exact::{check_positive, int, parse_decimal};
+use nmpc_certify::{BigRational, CertificateError, Figure, FigureValue};
 use num_bigint::BigInt;
 use num_traits::Zero;
-use std::f64::consts::PI;
+
+use crate::point_stabilization::certificate::{maneuver_steps, WeightCheck};
 
 /// The parameters of Proposition 4: λ, λ̂ and τ exact, maneuver lengths k_m, k_n ≥ 2.
 #[derive(Clone, Debug, PartialEq)]

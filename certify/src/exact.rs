@@ -5,7 +5,7 @@
 //! for callers that only have a double; it converts the double's exact binary value, which
 //! is in general *not* the decimal the user had in mind (so `from_f64(0.1)` ≠ 1/10).
 
-use super::CertificateError;
+use crate::CertificateError;
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
@@ -122,7 +122,7 @@ fn to_u64(name: &'static str, n: &BigInt) -> Result<u64, CertificateError> {
 }
 
 /// `Err` unless `q > 0`.
-pub(crate) fn check_positive(name: &'static str, q: &BigRational) -> Result<(), CertificateError> {
+pub fn check_positive(name: &'static str, q: &BigRational) -> Result<(), CertificateError> {
     if q.is_positive() {
         Ok(())
     } else {
@@ -134,7 +134,7 @@ pub(crate) fn check_positive(name: &'static str, q: &BigRational) -> Result<(), 
 }
 
 /// The rational one.
-pub(crate) fn one() -> BigRational {
+pub fn one() -> BigRational {
     BigRational::one()
 }
 

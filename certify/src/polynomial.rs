@@ -1,12 +1,12 @@
 //! Real polynomials and piecewise polynomials in `f64`, with exact antiderivatives and
 //! real-root isolation.
 //!
-//! The continuous-time growth rate c(t) of (4.16) is a polynomial on each maneuver phase
-//! (Part I is the maximum of two polynomials, split where they cross), so B(t) = ∫₀ᵗ c
-//! (4.13) is a piecewise polynomial in closed form and the only quadrature left in
-//! Theorem 2.3 is ∫ 1/B.
+//! A continuous-time growth rate c(t) built from an open-loop maneuver is a polynomial on
+//! each phase of the maneuver (a maximum of polynomials is split where they cross), so
+//! B(t) = ∫₀ᵗ c is a piecewise polynomial in closed form and the only quadrature left in
+//! Theorem 2.3 is ∫ 1/B ([`continuous`](crate::continuous)).
 
-use super::CertificateError;
+use crate::CertificateError;
 use std::ops::{Add, Mul, Neg, Sub};
 
 /// A polynomial Σ_k a_k t^k with `f64` coefficients, lowest degree first.

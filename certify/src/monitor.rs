@@ -15,7 +15,7 @@
 //! which absorbs the solver's optimality tolerance (a suboptimal V_k or V_{k+1} shifts the
 //! inequality by that much).
 
-use super::CertificateError;
+use crate::CertificateError;
 
 /// Settings of the monitor.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -54,7 +54,7 @@ pub enum CertificateError {
 
 impl CertificateError {
     /// Shorthand for [`CertificateError::InvalidParameter`].
-    pub(crate) fn invalid(name: &'static str, reason: impl Into<String>) -> Self {
+    pub fn invalid(name: &'static str, reason: impl Into<String>) -> Self {
         CertificateError::InvalidParameter {
             name,
             reason: reason.into(),
@@ -62,7 +62,7 @@ impl CertificateError {
     }
 
     /// `Err(NonFinite)` unless `value` is finite.
-    pub(crate) fn check_finite(name: &'static str, value: f64) -> Result<f64, Self> {
+    pub fn check_finite(name: &'static str, value: f64) -> Result<f64, Self> {
         if value.is_finite() {
             Ok(value)
         } else {
@@ -71,7 +71,7 @@ impl CertificateError {
     }
 
     /// `Err` unless `value` is finite and strictly positive.
-    pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<f64, Self> {
+    pub fn check_positive(name: &'static str, value: f64) -> Result<f64, Self> {
         Self::check_finite(name, value)?;
         if value > 0.0 {
             Ok(value)
@@ -81,7 +81,7 @@ impl CertificateError {
     }
 
     /// `Err` unless `value` is finite and non-negative.
-    pub(crate) fn check_nonnegative(name: &'static str, value: f64) -> Result<f64, Self> {
+    pub fn check_nonnegative(name: &'static str, value: f64) -> Result<f64, Self> {
         Self::check_finite(name, value)?;
         if value >= 0.0 {
             Ok(value)

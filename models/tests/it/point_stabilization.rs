@@ -1,9 +1,9 @@
 //! Chapter 3 (point stabilisation): exact figures of Theorem 3.1 and the maneuver time,
 //! against hand derivations, brute force and the exact discrete model (2.47).
 
-use nmpc_runtime::certificates::exact::{int, parse_decimal, ratio, to_f64};
-use nmpc_runtime::certificates::point_stabilization::*;
-use nmpc_runtime::certificates::FigureValue;
+use nmpc_certify::exact::{int, parse_decimal, ratio, to_f64};
+use nmpc_certify::FigureValue;
+use nmpc_models::point_stabilization::certificate::*;
 use num_traits::Signed;
 use std::f64::consts::PI;
 
@@ -98,7 +98,7 @@ fn exact_threshold_by_brute_force_and_integer_ties() {
     assert_eq!(tie.min_stabilizing_k_m().unwrap(), 81);
     // Reading 0.795 as a double would move the threshold off the integer.
     let inexact = PointStabilization::new(
-        nmpc_runtime::certificates::exact::from_f64(0.795).unwrap(),
+        nmpc_certify::exact::from_f64(0.795).unwrap(),
         parse_decimal("0.1").unwrap(),
     )
     .unwrap();

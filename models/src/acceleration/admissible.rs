@@ -60,8 +60,8 @@
 //! (x₂, x₅) with independent control bounds, so its kernel is the product of the two axes'
 //! kernels ([`PlanarAdmissibleSet`]).
 
-use super::polynomial::Polynomial;
-use super::CertificateError;
+use nmpc_certify::polynomial::Polynomial;
+use nmpc_certify::CertificateError;
 
 /// The limits of one double-integrator axis: |x| ≤ x̄, |v| ≤ v̄, |u| ≤ ā.
 #[derive(Clone, Copy, Debug, PartialEq)]

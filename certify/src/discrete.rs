@@ -24,8 +24,8 @@
 //! Validity of a sequence: V_i ≥ ℓ* forces γ_i ≥ 1, and Theorem 2.2 asks for a
 //! non-decreasing sequence; [`GrowthSequence`] rejects anything else.
 
-use super::exact::{int, one, to_f64};
-use super::{BigRational, CertificateError};
+use crate::exact::{int, one, to_f64};
+use crate::{BigRational, CertificateError};
 use num_bigint::{BigInt, Sign};
 use num_traits::{One, Signed, Zero};
 use std::cmp::Ordering;

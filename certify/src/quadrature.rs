@@ -10,7 +10,7 @@
 //! quadrature rule that only samples f can give one without derivative bounds); the tests
 //! check it against closed forms and an independent rule.
 
-use super::CertificateError;
+use crate::CertificateError;
 
 /// Kronrod nodes on [−1, 1] (non-negative half, descending); the odd indices are the
 /// 7-point Gauss nodes.

@@ -1,9 +1,9 @@
 //! Discrete-time performance index α (2.33)/(2.36) and N̂, against hand-derived closed
 //! forms, brute force and structural properties.
 
-use nmpc_runtime::certificates::discrete::{alpha_f64, GrowthSequence, HorizonSearch};
-use nmpc_runtime::certificates::exact::{int, parse_decimal, ratio, to_f64};
-use nmpc_runtime::certificates::{BigRational, CertificateError};
+use nmpc_certify::discrete::{alpha_f64, GrowthSequence, HorizonSearch};
+use nmpc_certify::exact::{int, parse_decimal, ratio, to_f64};
+use nmpc_certify::{BigRational, CertificateError};
 use num_traits::{One, Signed, Zero};
 use std::cmp::Ordering;
 

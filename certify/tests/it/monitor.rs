@@ -1,7 +1,7 @@
 //! The closed-loop monitor of (2.37) on synthetic sequences with known decrease and known
 //! violations.
 
-use nmpc_runtime::certificates::monitor::*;
+use nmpc_certify::monitor::*;
 
 fn settings(alpha: f64) -> MonitorSettings {
     MonitorSettings {

@@ -2,7 +2,7 @@
 //! by simulation: states inside stay feasible under braking, states outside violate the
 //! bound under every admissible control.
 
-use nmpc_runtime::certificates::admissible::{AxisLimits, PlanarAdmissibleSet};
+use nmpc_models::acceleration::admissible::{AxisLimits, PlanarAdmissibleSet};
 
 /// A small deterministic generator of uniform numbers in [0, 1).
 struct Lcg(u64);

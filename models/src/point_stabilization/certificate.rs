@@ -42,13 +42,16 @@
 //! part is divided by sinc(x_{0,3}/(2k_m)) < 1. [`discrete_wheel_speed_bound`] gives a
 //! bound valid for all x_0 ∈ X, and [`min_admissible_k_m`] the least k_m that satisfies it.
 
-use super::discrete::GrowthSequence;
-use super::exact::{ceil_u64, check_positive, floor_u64, int, one, parse_decimal, to_f64};
-use super::{BigRational, CertificateError, Figure, FigureValue};
-use nmpc_special::sinc;
+use std::f64::consts::PI;
+
+use nmpc::sinc;
+use nmpc_certify::discrete::GrowthSequence;
+use nmpc_certify::exact::{ceil_u64, check_positive, floor_u64, int, one, parse_decimal, to_f64};
+use nmpc_certify::{BigRational, CertificateError, Figure, FigureValue};
 use num_bigint::BigInt;
 use num_traits::{Signed, Zero};
-use std::f64::consts::PI;
+
+use super::holonomic;
 
 /// The parameters of Proposition 1 / Theorem 3.1: weight ratio λ of (3.6) and sampling
 /// time τ, both exact.
@@ -278,12 +281,13 @@ pub struct MecanumRobot {
 }
 
 impl MecanumRobot {
-    /// The Summit-XL-Steel of §3.5: r = 0.127 m, ū_w = 12 rad/s, a = 0.223 m, b = 0.205 m.
+    /// The Summit-XL-Steel of §3.5: r = 0.127 m, ū_w = 12 rad/s, a = 0.223 m, b = 0.205 m,
+    /// the constants of the model [`holonomic`].
     pub const SUMMIT_XL_STEEL: MecanumRobot = MecanumRobot {
-        wheel_radius: 0.127,
-        max_wheel_speed: 12.0,
-        half_length: 0.223,
-        half_width: 0.205,
+        wheel_radius: holonomic::WHEEL_RADIUS,
+        max_wheel_speed: holonomic::MAX_WHEEL_SPEED,
+        half_length: holonomic::HALF_LENGTH,
+        half_width: holonomic::HALF_WIDTH,
     };
 
     /// Checks that all dimensions are finite and positive.

@@ -9,7 +9,7 @@
 //! ```
 //!
 //! where V_k is the optimal value of the OCP without terminal ingredients over k intervals
-//! (`J_k = Σ_{j=0}^{k−1} ℓ(x_j, u_j)`, the convention of [`crate::ocp`]). The smallest such
+//! (`J_k = Σ_{j=0}^{k−1} ℓ(x_j, u_j)`, the convention of [`nmpc_runtime::ocp`]). The smallest such
 //! γ_k is γ_k* = sup_{x∈X, ℓ*(x)>0} V_k(x)/ℓ*(x). [`estimate`] approximates it from below
 //! by sampling:
 //!
@@ -31,7 +31,7 @@
 //! 4. **Local ascent.** From the `ascent_starts` worst samples of each k, projected
 //!    gradient ascent on r_k(x) = V_k(x)/ℓ*(x) inside X. The gradients come from the
 //!    solver: the multiplier of the initial-value constraint is λ_0 = −∇V(x̂)
-//!    ([`crate::Multipliers`]), both for V_k and for ℓ* (the horizon-1 problem of step 2),
+//!    ([`nmpc_runtime::Multipliers`]), both for V_k and for ℓ* (the horizon-1 problem of step 2),
 //!    so ∇r_k = (∇V_k − r_k ∇ℓ*)/ℓ*. A step is accepted only if r_k increases; the step
 //!    length (a fraction of the box width per coordinate) doubles after a success and
 //!    halves after a failure.
@@ -51,16 +51,12 @@
 //! Where a proof exists (the thesis' closed forms), it is the certificate; the estimate
 //! shows how tight it is.
 
-use super::discrete::{AlphaEntry, GrowthSequence, HorizonSearch};
-use super::exact::{from_f64, one, to_f64};
-use super::monitor::{check_relaxed_lyapunov, MonitorSettings};
-use super::{BigRational, CertificateError, Figure, FigureValue};
-use crate::closed_loop::{simulate_with_update, Plant, Simulation};
-use crate::model::Model;
-use crate::ocp::Ocp;
-use crate::qp::QpSolver;
-use crate::solution::SolveStatus;
-use crate::sqp::{Sqp, SqpSettings, WarmStart};
+use crate::discrete::{AlphaEntry, GrowthSequence, HorizonSearch};
+use crate::exact::{from_f64, one, to_f64};
+use crate::monitor::{check_relaxed_lyapunov, MonitorSettings};
+use crate::{BigRational, CertificateError, Figure, FigureValue};
+use nmpc_runtime::closed_loop::{simulate_with_update, Plant, Simulation};
+use nmpc_runtime::{Model, Ocp, QpSolver, SolveStatus, Sqp, SqpSettings, WarmStart};
 
 /// The OCPs of an estimate: one per horizon, and optionally stage parameters that depend
 /// on the initial state.
@@ -1275,13 +1271,13 @@ fn radical_inverse(mut i: u64, b: u64) -> f64 {
 /// V_k (its bounds, parameters and interval), over `model`.
 pub fn estimate_config<M: Model + Clone, Q: QpSolver>(
     model: M,
-    config: &crate::ControllerConfig,
+    config: &nmpc_runtime::ControllerConfig,
     set: &StateBox,
     settings: &EstimatorSettings,
     qp_settings: Q::Settings,
 ) -> Result<GrowthEstimate, CertificateError> {
     let problem = |k: usize| {
-        crate::ControllerConfig {
+        nmpc_runtime::ControllerConfig {
             horizon: k,
             ..config.clone()
         }
@@ -1294,7 +1290,7 @@ impl StateBox {
     /// The box of a controller configuration's state bounds (`Err` naming the first
     /// unbounded coordinate: sampling needs a bounded set).
     pub fn from_config<M: Model>(
-        config: &crate::ControllerConfig,
+        config: &nmpc_runtime::ControllerConfig,
     ) -> Result<Self, CertificateError> {
         let [(lower, upper), ..] = config.bounds.resolve::<M>();
         StateBox::new(lower, upper)

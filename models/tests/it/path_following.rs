@@ -1,9 +1,9 @@
 //! Chapter 5 (path following): growth bound (5.12)/(5.14), N̂, and the maneuver lengths
 //! (5.15) under the readings of d_max, against hand derivations and brute force.
 
-use nmpc_runtime::certificates::discrete::HorizonSearch;
-use nmpc_runtime::certificates::exact::{int, parse_decimal, ratio};
-use nmpc_runtime::certificates::path_following::*;
+use nmpc_certify::discrete::HorizonSearch;
+use nmpc_certify::exact::{int, parse_decimal, ratio};
+use nmpc_models::path_following::certificate::*;
 use num_traits::{Signed, Zero};
 
 fn sinusoid_params() -> PathFollowing {
@@ -110,7 +110,7 @@ fn exact_values_agree_with_an_independent_float_computation_away_from_ties() {
     let g = p.growth_sequence().unwrap();
     let float = float_alphas(27, 40, 0.1, 0.1, 0.2, 80);
     for (n, f) in float.iter().enumerate().take(81).skip(29) {
-        let exact = nmpc_runtime::certificates::exact::to_f64(&g.alpha(n).unwrap());
+        let exact = nmpc_certify::exact::to_f64(&g.alpha(n).unwrap());
         assert!((exact - f).abs() < 1e-12, "N = {n}: {exact} vs {f}");
     }
     // At the ties the float computation returns rounding noise of either sign, which would
