@@ -28,6 +28,7 @@ use crate::exact::{int, one, to_f64};
 use crate::{BigRational, CertificateError};
 use num_bigint::{BigInt, Sign};
 use num_traits::{One, Signed, Zero};
+use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 
 /// A growth sequence γ_1, γ_2, … (2.35), stored exactly.
@@ -354,15 +355,43 @@ impl GrowthSequence {
     }
 }
 
-/// One row of [`GrowthSequence::alpha_table`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One row of [`GrowthSequence::alpha_table`]. Serialised as `{"N", "sign", "approx"}`
+/// with the sign as −1, 0 or 1 (`approx` is `null` if it is not finite).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AlphaEntry {
     /// N.
+    #[serde(rename = "N")]
     pub horizon: usize,
     /// The exact sign of α_N (`Greater`: stabilising).
+    #[serde(with = "sign")]
     pub sign: Ordering,
     /// α_N rounded to the nearest double (display only).
+    #[serde(with = "crate::figure::nullable")]
     pub approx: f64,
+}
+
+/// An [`Ordering`] relative to zero as the sign −1, 0 or 1.
+mod sign {
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer, Serializer};
+    use std::cmp::Ordering;
+
+    pub(super) fn serialize<S: Serializer>(s: &Ordering, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_i8(*s as i8)
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<Ordering, D::Error> {
+        match i8::deserialize(deserializer)? {
+            -1 => Ok(Ordering::Less),
+            0 => Ok(Ordering::Equal),
+            1 => Ok(Ordering::Greater),
+            other => Err(D::Error::custom(format!(
+                "a sign is -1, 0 or 1, got {other}"
+            ))),
+        }
+    }
 }
 
 /// α = 1 − C·C2/((A − C)(A2 − C2)) as (numerator, denominator > 0), for integer products.

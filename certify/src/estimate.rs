@@ -53,10 +53,12 @@
 
 use crate::discrete::{AlphaEntry, GrowthSequence, HorizonSearch};
 use crate::exact::{from_f64, one, to_f64};
+use crate::figure::nullable;
 use crate::monitor::{check_relaxed_lyapunov, MonitorSettings};
 use crate::{BigRational, CertificateError, Figure, FigureValue};
 use nmpc_runtime::closed_loop::{simulate_with_update, Plant, Simulation};
 use nmpc_runtime::{Model, Ocp, QpSolver, SolveStatus, Sqp, SqpSettings, WarmStart};
+use serde::{Deserialize, Serialize};
 
 /// The OCPs of an estimate: one per horizon, and optionally stage parameters that depend
 /// on the initial state.
@@ -371,12 +373,13 @@ impl HorizonStats {
 }
 
 /// One row of the convergence table: the estimate from the first `samples` samples
-/// (without ascent).
-#[derive(Clone, Debug, PartialEq)]
+/// (without ascent). Serialised with its field names.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConvergenceRow {
     /// Number of samples used.
     pub samples: usize,
     /// γ̂_1..γ̂_K from them.
+    #[serde(with = "nullable::seq")]
     pub gamma: Vec<f64>,
     /// The shortest N ≤ K with α_N > 0, if any.
     pub shortest_horizon: Option<usize>,
@@ -467,100 +470,27 @@ impl GrowthEstimate {
                 .sum::<usize>()
     }
 
-    /// The estimate as JSON: `{"samples", "max_horizon", "gamma", "horizons": [{"k",
-    /// "solved", "failed": {status: count}, "failed_starts", "cold_better",
-    /// "largest_cold_gain", "sampled_sup", "ascent_sup"}], "alpha": [{"N", "sign",
-    /// "approx"}], "shortest_horizon", "alpha_shortest": {"exact", "approx"},
-    /// "performance_bound", "convergence": [{"samples", "gamma", "shortest_horizon",
-    /// "alpha"}], "figures"}`; non-finite numbers are `null`.
-    pub fn to_json(&self) -> String {
-        use super::figure::{json_number, json_string};
-        let list = |v: &[f64]| {
-            let items: Vec<String> = v.iter().map(|x| json_number(*x)).collect();
-            format!("[{}]", items.join(","))
-        };
-        let opt = |v: Option<usize>| v.map_or("null".to_string(), |n| n.to_string());
-        let horizons: Vec<String> = self
-            .horizons
-            .iter()
-            .map(|h| {
-                let failed: Vec<String> = h
-                    .failed
-                    .iter()
-                    .map(|(s, n)| format!("{}:{n}", json_string(&s.to_string())))
-                    .collect();
-                format!(
-                    "{{\"k\":{},\"solved\":{},\"failed\":{{{}}},\"failed_starts\":{},\
-                     \"cold_better\":{},\"largest_cold_gain\":{},\"sampled_sup\":{},\
-                     \"ascent_sup\":{}}}",
-                    h.horizon,
-                    h.solved,
-                    failed.join(","),
-                    h.failed_starts,
-                    h.cold_better,
-                    json_number(h.largest_cold_gain),
-                    json_number(h.sampled_sup),
-                    json_number(h.ascent_sup)
-                )
-            })
-            .collect();
-        let alpha: Vec<String> = self
-            .alpha
-            .iter()
-            .map(|a| {
-                let sign = match a.sign {
-                    std::cmp::Ordering::Less => -1,
-                    std::cmp::Ordering::Equal => 0,
-                    std::cmp::Ordering::Greater => 1,
-                };
-                format!(
-                    "{{\"N\":{},\"sign\":{sign},\"approx\":{}}}",
-                    a.horizon,
-                    json_number(a.approx)
-                )
-            })
-            .collect();
-        let alpha_shortest = match &self.shortest_horizon {
-            Some(HorizonSearch::Found { alpha, .. }) => format!(
-                "{{\"exact\":{},\"approx\":{}}}",
-                json_string(&alpha.to_string()),
-                json_number(to_f64(alpha))
-            ),
-            _ => "null".into(),
-        };
-        let convergence: Vec<String> = self
-            .convergence
-            .iter()
-            .map(|r| {
-                format!(
-                    "{{\"samples\":{},\"gamma\":{},\"shortest_horizon\":{},\"alpha\":{}}}",
-                    r.samples,
-                    list(&r.gamma),
-                    opt(r.shortest_horizon),
-                    r.alpha.map_or("null".to_string(), json_number)
-                )
-            })
-            .collect();
-        format!(
-            "{{\"samples\":{},\"max_horizon\":{},\"state_cost_failures\":{},\
-             \"zero_state_cost\":{},\"non_monotone\":{},\"gamma\":{},\"horizons\":[{}],\
-             \"alpha\":[{}],\"shortest_horizon\":{},\"alpha_shortest\":{},\
-             \"performance_bound\":{},\"convergence\":[{}],\"figures\":{}}}",
-            self.sample_count(),
-            self.max_horizon,
-            self.state_cost_failures,
-            self.zero_state_cost,
-            self.non_monotone,
-            list(&self.gamma),
-            horizons.join(","),
-            alpha.join(","),
-            opt(self.horizon()),
-            alpha_shortest,
-            self.performance_bound()
-                .map_or("null".to_string(), |b| json_number(to_f64(&b))),
-            convergence.join(","),
-            super::figures_to_json(&self.figures())
-        )
+    /// What the estimate reports, without the samples and values: the form written as
+    /// JSON (see [`EstimateSummary`]).
+    pub fn summary(&self) -> EstimateSummary {
+        EstimateSummary {
+            samples: self.sample_count(),
+            max_horizon: self.max_horizon,
+            state_cost_failures: self.state_cost_failures,
+            zero_state_cost: self.zero_state_cost,
+            non_monotone: self.non_monotone,
+            gamma: self.gamma.clone(),
+            horizons: self.horizons.iter().map(HorizonSummary::from).collect(),
+            alpha: self.alpha.clone(),
+            shortest_horizon: self.horizon(),
+            alpha_shortest: match &self.shortest_horizon {
+                Some(HorizonSearch::Found { alpha, .. }) => Some(alpha.clone()),
+                _ => None,
+            },
+            performance_bound: self.performance_bound().map(|b| to_f64(&b)),
+            convergence: self.convergence.clone(),
+            figures: self.figures(),
+        }
     }
 
     /// The estimate as printable figures (γ̂_k, failures, α_N, N̂, (2.38)).
@@ -587,7 +517,7 @@ impl GrowthEstimate {
         ];
         for (k, g) in self.gamma.iter().enumerate() {
             f.push(Figure::new(
-                GAMMA_KEYS.get(k).copied().unwrap_or("gamma_k"),
+                format!("gamma_{}", k + 1),
                 "estimated growth bound γ̂_k = sup V_k/ℓ*",
                 "(2.35)",
                 FigureValue::Real(*g),
@@ -622,14 +552,178 @@ impl GrowthEstimate {
     }
 }
 
-/// Figure keys for γ̂_1..γ̂_40 (figures have static keys).
-const GAMMA_KEYS: [&str; 40] = [
-    "gamma_1", "gamma_2", "gamma_3", "gamma_4", "gamma_5", "gamma_6", "gamma_7", "gamma_8",
-    "gamma_9", "gamma_10", "gamma_11", "gamma_12", "gamma_13", "gamma_14", "gamma_15", "gamma_16",
-    "gamma_17", "gamma_18", "gamma_19", "gamma_20", "gamma_21", "gamma_22", "gamma_23", "gamma_24",
-    "gamma_25", "gamma_26", "gamma_27", "gamma_28", "gamma_29", "gamma_30", "gamma_31", "gamma_32",
-    "gamma_33", "gamma_34", "gamma_35", "gamma_36", "gamma_37", "gamma_38", "gamma_39", "gamma_40",
-];
+/// What [`GrowthEstimate`] reports, in the form written as JSON (the field names are the
+/// JSON keys, in this order; non-finite numbers are `null` and read back as NaN):
+/// `{"samples", "max_horizon", "state_cost_failures", "zero_state_cost", "non_monotone",
+/// "gamma", "horizons": [{"k", "solved", "failed": {status: count}, "failed_starts",
+/// "cold_better", "largest_cold_gain", "sampled_sup", "ascent_sup"}], "alpha": [{"N",
+/// "sign", "approx"}], "shortest_horizon", "alpha_shortest": {"exact", "approx"},
+/// "performance_bound", "convergence": [{"samples", "gamma", "shortest_horizon",
+/// "alpha"}], "figures"}`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EstimateSummary {
+    /// Number of samples.
+    pub samples: usize,
+    /// K.
+    pub max_horizon: usize,
+    /// Samples whose ℓ* solve failed.
+    pub state_cost_failures: usize,
+    /// Samples left out with ℓ* ≈ 0.
+    pub zero_state_cost: usize,
+    /// Pairs (sample, k) with V_k < V_{k−1} (local minima above the global one).
+    pub non_monotone: usize,
+    /// γ̂_1..γ̂_K.
+    #[serde(with = "nullable::seq")]
+    pub gamma: Vec<f64>,
+    /// Per-horizon statistics, k = 1..K.
+    pub horizons: Vec<HorizonSummary>,
+    /// α_N of (2.36) for N = 2..=K.
+    pub alpha: Vec<AlphaEntry>,
+    /// The shortest N ≤ K with α_N > 0.
+    pub shortest_horizon: Option<usize>,
+    /// α_N at that N, exactly (written as `{"exact": "p/q", "approx": ..}`).
+    #[serde(with = "exact_option")]
+    pub alpha_shortest: Option<BigRational>,
+    /// 1/α_N of (2.38) at that N.
+    pub performance_bound: Option<f64>,
+    /// The convergence table.
+    pub convergence: Vec<ConvergenceRow>,
+    /// [`GrowthEstimate::figures`].
+    pub figures: Vec<Figure>,
+}
+
+impl EstimateSummary {
+    /// The summary as JSON (serde_json).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("an estimate summary is always serialisable")
+    }
+}
+
+/// [`HorizonStats`] as reported: the failures by status name, without the arguments of
+/// the suprema.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HorizonSummary {
+    /// k.
+    pub k: usize,
+    /// Samples with a solved V_k.
+    pub solved: usize,
+    /// Samples where no start solved, by the status of the last start (its display name).
+    #[serde(with = "counts")]
+    pub failed: Vec<(String, usize)>,
+    /// Individual starts that did not solve.
+    pub failed_starts: usize,
+    /// Samples where the cold start was better.
+    pub cold_better: usize,
+    /// The largest relative gain of a cold start.
+    #[serde(with = "nullable")]
+    pub largest_cold_gain: f64,
+    /// sup over the samples of V_k/ℓ* (NaN if none solved).
+    #[serde(with = "nullable")]
+    pub sampled_sup: f64,
+    /// The best ratio local ascent reached (NaN without ascent).
+    #[serde(with = "nullable")]
+    pub ascent_sup: f64,
+}
+
+impl HorizonSummary {
+    /// Samples where no start solved.
+    pub fn failed_samples(&self) -> usize {
+        self.failed.iter().map(|(_, n)| n).sum()
+    }
+}
+
+impl From<&HorizonStats> for HorizonSummary {
+    fn from(h: &HorizonStats) -> Self {
+        HorizonSummary {
+            k: h.horizon,
+            solved: h.solved,
+            failed: h.failed.iter().map(|(s, n)| (s.to_string(), *n)).collect(),
+            failed_starts: h.failed_starts,
+            cold_better: h.cold_better,
+            largest_cold_gain: h.largest_cold_gain,
+            sampled_sup: h.sampled_sup,
+            ascent_sup: h.ascent_sup,
+        }
+    }
+}
+
+/// An estimate with the closed-loop check at its shortest horizon (`None` if there was
+/// none or the check could not run), as `{"estimate": .., "closed_loops": ..}`: what the
+/// program `nmpc certify model` generates prints for the command to read back.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EstimateReport {
+    /// The estimate.
+    pub estimate: EstimateSummary,
+    /// The closed loops.
+    pub closed_loops: Option<ClosedLoopCheck>,
+}
+
+impl EstimateReport {
+    /// The report as JSON (serde_json).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("an estimate report is always serialisable")
+    }
+}
+
+/// `(name, count)` pairs as a JSON object `{name: count}` in their order.
+mod counts {
+    use serde::de::{MapAccess, Visitor};
+    use serde::{Deserializer, Serializer};
+    use std::fmt;
+
+    pub(super) fn serialize<S: Serializer>(
+        v: &[(String, usize)],
+        serializer: S,
+    ) -> Result<S::Ok, S::Error> {
+        serializer.collect_map(v.iter().map(|(k, n)| (k, n)))
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<Vec<(String, usize)>, D::Error> {
+        struct Counts;
+        impl<'de> Visitor<'de> for Counts {
+            type Value = Vec<(String, usize)>;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("an object of counts")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+                let mut out = Vec::new();
+                while let Some(entry) = map.next_entry()? {
+                    out.push(entry);
+                }
+                Ok(out)
+            }
+        }
+        deserializer.deserialize_map(Counts)
+    }
+}
+
+/// `Option<BigRational>` in the form of [`FigureValue::Exact`], `null` for `None`.
+mod exact_option {
+    use crate::{BigRational, FigureValue};
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub(super) fn serialize<S: Serializer>(
+        q: &Option<BigRational>,
+        serializer: S,
+    ) -> Result<S::Ok, S::Error> {
+        q.clone().map(FigureValue::Exact).serialize(serializer)
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<Option<BigRational>, D::Error> {
+        match Option::<FigureValue>::deserialize(deserializer)? {
+            None => Ok(None),
+            Some(FigureValue::Exact(q)) => Ok(Some(q)),
+            Some(other) => Err(D::Error::custom(format!(
+                "expected an exact value {{\"exact\", \"approx\"}}, got {other:?}"
+            ))),
+        }
+    }
+}
 
 /// A solved value with its gradient and trajectory.
 struct Solved {
@@ -1299,11 +1393,15 @@ impl StateBox {
 
 /// The result of [`check_closed_loops`]: V_N along closed loops from given initial states
 /// against the relaxed Lyapunov inequality (2.37) with an estimated α_N.
-#[derive(Clone, Debug, PartialEq)]
+///
+/// Serialised with its field names; non-finite numbers (a `min_empirical_alpha` of +∞
+/// when no step had ℓ > 0) are `null` and read back as NaN.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClosedLoopCheck {
     /// N.
     pub horizon: usize,
     /// The α the loops were checked against.
+    #[serde(with = "nullable")]
     pub alpha: f64,
     /// Number of loops.
     pub loops: usize,
@@ -1318,8 +1416,10 @@ pub struct ClosedLoopCheck {
     /// Solves that did not reach [`SolveStatus::Solved`] (their loop stops there).
     pub failed_solves: usize,
     /// The smallest empirical α̂ = (V(x_n) − V(x_{n+1}))/ℓ(x_n, μ_N(x_n)) seen.
+    #[serde(with = "nullable")]
     pub min_empirical_alpha: f64,
     /// V_N along each loop (until it stopped).
+    #[serde(with = "nullable::seqs")]
     pub value_functions: Vec<Vec<f64>>,
 }
 
@@ -1448,34 +1548,9 @@ impl<M: Model> Plant<M> for ModelPlant {
 }
 
 impl ClosedLoopCheck {
-    /// The check as JSON: `{"horizon", "alpha", "loops", "decreasing", "satisfied",
-    /// "steps", "violations", "failed_solves", "min_empirical_alpha", "value_functions"}`
-    /// (non-finite numbers are `null`).
+    /// The check as JSON (serde_json; non-finite numbers are `null`).
     pub fn to_json(&self) -> String {
-        use super::figure::json_number;
-        let loops: Vec<String> = self
-            .value_functions
-            .iter()
-            .map(|v| {
-                let items: Vec<String> = v.iter().map(|x| json_number(*x)).collect();
-                format!("[{}]", items.join(","))
-            })
-            .collect();
-        format!(
-            "{{\"horizon\":{},\"alpha\":{},\"loops\":{},\"decreasing\":{},\"satisfied\":{},\
-             \"steps\":{},\"violations\":{},\"failed_solves\":{},\
-             \"min_empirical_alpha\":{},\"value_functions\":[{}]}}",
-            self.horizon,
-            json_number(self.alpha),
-            self.loops,
-            self.decreasing,
-            self.satisfied,
-            self.steps,
-            self.violations,
-            self.failed_solves,
-            json_number(self.min_empirical_alpha),
-            loops.join(",")
-        )
+        serde_json::to_string(self).expect("a closed-loop check is always serialisable")
     }
 
     /// Whether every loop decreased V_N and satisfied (2.37) without a failed solve.

@@ -53,5 +53,5 @@ mod error;
 mod figure;
 
 pub use error::CertificateError;
-pub use figure::{figures_to_json, Figure, FigureValue};
+pub use figure::{Figure, FigureValue};
 pub use num_rational::BigRational;

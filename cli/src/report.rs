@@ -4,7 +4,7 @@
 //! The numbers themselves always come from the library (`nmpc_certify`, the chapters'
 //! certificates in `nmpc_models` and the scenario runs); this module only lays them out.
 
-use nmpc_certify::{figures_to_json, Figure, FigureValue};
+use nmpc_certify::{Figure, FigureValue};
 use serde_json::{json, Map, Value};
 
 /// A table: named columns, rows of values. In JSON it is an array of objects keyed by the
@@ -108,9 +108,10 @@ pub fn aligned(header: &[&str], rows: &[Vec<&str>]) -> String {
     out
 }
 
-/// A figure value as JSON (the library's own encoding, see [`FigureValue::to_json`]).
+/// A figure value as JSON (the library's own `serde` encoding: exact rationals as
+/// `{"exact", "approx"}`, non-finite reals as `null`).
 pub fn value_json(v: &FigureValue) -> Value {
-    serde_json::from_str(&v.to_json()).unwrap_or(Value::Null)
+    serde_json::to_value(v).unwrap_or(Value::Null)
 }
 
 /// A group of figures, tables and notes under one heading.
@@ -215,8 +216,8 @@ impl Report {
 
     /// The report as a JSON object:
     /// `{"certificate", "title", "parameters": {...}, "sections": {key: {"title",
-    /// "figures": [...], <table key>: [...], "notes": [...]}}}`, with figures in the format
-    /// of [`figures_to_json`].
+    /// "figures": [...], <table key>: [...], "notes": [...]}}}`, with figures as the library
+    /// serialises them (`{"key", "description", "equation", "value"}`).
     pub fn to_json(&self) -> Value {
         let mut params = Map::new();
         for (k, v) in &self.parameters {
@@ -224,8 +225,7 @@ impl Report {
         }
         let mut sections = Map::new();
         for s in &self.sections {
-            let figures: Value =
-                serde_json::from_str(&figures_to_json(&s.figures)).unwrap_or(Value::Null);
+            let figures = serde_json::to_value(&s.figures).unwrap_or(Value::Null);
             let mut obj = Map::new();
             obj.insert("title".into(), Value::String(s.title.clone()));
             obj.insert("figures".into(), figures);

@@ -4,18 +4,22 @@
 //!
 //! The command cannot evaluate a model given as a file in-process (its kernels are
 //! generated Rust), so it exports the model with `nmpc export` into a work directory, adds
-//! the example `examples/certify.rs` (generated with `quote!`; it calls the runtime's
-//! `estimate_config` on the exported model and configuration and prints the estimate as
-//! JSON), builds and runs it with `cargo run --release`, and reports what it printed. The
-//! state set sampled is the configuration's state bounds, which must therefore be finite.
+//! the example `examples/certify.rs` (generated with `quote!`; it calls `nmpc_certify`'s
+//! `estimate_config` on the exported model and configuration and prints an
+//! [`EstimateReport`] as JSON), builds and runs it with `cargo run --release`, and reads
+//! the report back with its `serde` implementation. The state set sampled is the
+//! configuration's state bounds, which must therefore be finite.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use clap::Args;
+use nmpc_certify::estimate::{ClosedLoopCheck, EstimateReport, EstimateSummary};
+use nmpc_certify::exact::to_f64;
 use nmpc_certify::FigureValue;
 use plotters::prelude::*;
 use quote::{format_ident, quote};
+use serde::Serialize;
 use serde_json::Value;
 
 use super::{new_report, param, text, OutputArgs};
@@ -73,7 +77,8 @@ pub const DISCLAIMER: &str = "These figures are an estimate from samples, not a 
      point-stabilization`, `path-following`), that bound is the certificate.";
 
 /// `examples/certify.rs` of the work crate: reads `samples grid max_horizon
-/// ascent_starts` from its arguments (grid 0: Halton) and prints the estimate as JSON.
+/// ascent_starts` from its arguments (grid 0: Halton) and prints the estimate and its
+/// closed-loop check as an [`EstimateReport`] in JSON.
 pub fn certify_example(package: &str) -> String {
     let krate = format_ident!("{}", package.replace('-', "_"));
     let (loops, loop_steps) = (LOOPS, LOOP_STEPS);
@@ -83,7 +88,8 @@ pub fn certify_example(package: &str) -> String {
 
         use #krate::{config, Backend, Model, NX};
         use nmpc_certify::estimate::{
-            check_closed_loops, estimate_config, EstimatorSettings, Sampling, StateBox,
+            check_closed_loops, estimate_config, EstimateReport, EstimatorSettings, Sampling,
+            StateBox,
         };
         use nmpc_runtime::ControllerConfig;
 
@@ -152,11 +158,11 @@ pub fn certify_example(package: &str) -> String {
                 )
                 .ok()
             });
-            println!(
-                "{{\"estimate\":{},\"closed_loops\":{}}}",
-                estimate.to_json(),
-                loops.map_or_else(|| "null".to_string(), |l| l.to_json())
-            );
+            let report = EstimateReport {
+                estimate: estimate.summary(),
+                closed_loops: loops,
+            };
+            println!("{}", report.to_json());
         }
     };
     let file: syn::File = match syn::parse2(tokens.clone()) {
@@ -201,28 +207,27 @@ pub fn run(args: &ModelArgs) -> CliResult<String> {
         runtime_version: None,
     })?;
     add_certify_example(&exported.dir, &exported.package)?;
-    let output = run_example(&exported.dir, args)?;
-    let mut json = output["estimate"].clone();
-    if let Value::Object(map) = &mut json {
-        map.insert("closed_loops".into(), output["closed_loops"].clone());
-    }
+    let report = run_example(&exported.dir, args)?;
     if let Some(svg_dir) = &args.svg {
-        gamma_svg(svg_dir, &json)?;
-        if json["closed_loops"].is_object() {
-            loops_svg(svg_dir, &json["closed_loops"])?;
+        gamma_svg(svg_dir, &report.estimate)?;
+        if let Some(loops) = &report.closed_loops {
+            loops_svg(svg_dir, loops)?;
         }
     }
     if args.output.json {
-        let mut value = json;
+        // The estimate's own fields, then its closed loops and the disclaimer.
+        let encode = |e: serde_json::Error| CliError::failure(format!("cannot encode JSON: {e}"));
+        let mut value = serde_json::to_value(&report.estimate).map_err(encode)?;
         if let Value::Object(map) = &mut value {
+            let loops = serde_json::to_value(&report.closed_loops).map_err(encode)?;
+            map.insert("closed_loops".into(), loops);
             map.insert("note".into(), Value::String(DISCLAIMER.into()));
         }
-        let mut s = serde_json::to_string_pretty(&value)
-            .map_err(|e| CliError::failure(format!("cannot encode JSON: {e}")))?;
+        let mut s = serde_json::to_string_pretty(&value).map_err(encode)?;
         s.push('\n');
         return Ok(s);
     }
-    Ok(text_report(args, &exported.package, &json).to_text())
+    Ok(text_report(args, &exported.package, &report).to_text())
 }
 
 /// The sampled set is the configuration's state box: refuse a configuration without
@@ -275,8 +280,8 @@ fn add_certify_example(dir: &Path, package: &str) -> CliResult {
     Ok(())
 }
 
-/// Builds and runs the example; its stdout is the estimate's JSON.
-fn run_example(dir: &Path, args: &ModelArgs) -> CliResult<Value> {
+/// Builds and runs the example; its stdout is the [`EstimateReport`] as JSON.
+fn run_example(dir: &Path, args: &ModelArgs) -> CliResult<EstimateReport> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let grid = args.grid.unwrap_or(0);
     let output = Command::new(cargo)
@@ -304,29 +309,40 @@ fn run_example(dir: &Path, args: &ModelArgs) -> CliResult<Value> {
         .map_err(|e| CliError::failure(format!("cannot read the estimate's JSON: {e}")))
 }
 
-fn number(v: &Value) -> FigureValue {
-    match v.as_f64() {
-        Some(x) => FigureValue::Real(x),
-        None => FigureValue::Text("-".into()),
+/// A real for a table cell, `-` where there is none (NaN: a `null` in the report).
+fn number(x: f64) -> FigureValue {
+    if x.is_finite() {
+        FigureValue::Real(x)
+    } else {
+        FigureValue::Text("-".into())
     }
 }
 
-fn count(v: &Value) -> FigureValue {
-    v.as_u64()
-        .map_or(FigureValue::Text("-".into()), FigureValue::Integer)
+/// A count for a table cell, `-` where there is none.
+fn count(n: Option<usize>) -> FigureValue {
+    n.map_or(FigureValue::Text("-".into()), |n| {
+        FigureValue::Integer(n as u64)
+    })
+}
+
+/// A value as the report's JSON writes it (`null` for a missing or non-finite number), for
+/// the notes.
+fn shown<T: Serialize>(value: &T) -> String {
+    serde_json::to_string(value).unwrap_or_else(|_| "null".into())
 }
 
 /// The estimate as a text report.
-fn text_report(args: &ModelArgs, package: &str, json: &Value) -> crate::report::Report {
-    let mut report = new_report(
+fn text_report(args: &ModelArgs, package: &str, report: &EstimateReport) -> crate::report::Report {
+    let e: &EstimateSummary = &report.estimate;
+    let mut out = new_report(
         "model_estimate",
         &format!("Estimated growth bounds of `{package}` (an estimate, not a proof)"),
     );
-    report.parameters = vec![
+    out.parameters = vec![
         param("model", text(args.model.display().to_string())),
         param("config", text(args.config.display().to_string())),
-        param("samples", count(&json["samples"])),
-        param("K", count(&json["max_horizon"])),
+        param("samples", count(Some(e.samples))),
+        param("K", count(Some(e.max_horizon))),
         param(
             "ascent starts per horizon",
             FigureValue::Integer(args.ascent_starts as u64),
@@ -346,21 +362,15 @@ fn text_report(args: &ModelArgs, package: &str, json: &Value) -> crate::report::
             "cold better",
         ],
     );
-    let empty = Vec::new();
-    let horizons = json["horizons"].as_array().unwrap_or(&empty);
-    let gammas = json["gamma"].as_array().unwrap_or(&empty);
-    for (h, g) in horizons.iter().zip(gammas) {
-        let failed: u64 = h["failed"]
-            .as_object()
-            .map_or(0, |m| m.values().filter_map(Value::as_u64).sum());
+    for (h, g) in e.horizons.iter().zip(&e.gamma) {
         gamma.push(vec![
-            count(&h["k"]),
-            number(g),
-            number(&h["sampled_sup"]),
-            number(&h["ascent_sup"]),
-            count(&h["solved"]),
-            FigureValue::Integer(failed),
-            count(&h["cold_better"]),
+            count(Some(h.k)),
+            number(*g),
+            number(h.sampled_sup),
+            number(h.ascent_sup),
+            count(Some(h.solved)),
+            count(Some(h.failed_samples())),
+            count(Some(h.cold_better)),
         ]);
     }
     section.tables.push(gamma);
@@ -369,11 +379,11 @@ fn text_report(args: &ModelArgs, package: &str, json: &Value) -> crate::report::
         "α_N of (2.36) from γ̂ (exact sign)",
         &["N", "α_N", "α_N > 0"],
     );
-    for a in json["alpha"].as_array().unwrap_or(&empty) {
+    for a in &e.alpha {
         alpha.push(vec![
-            count(&a["N"]),
-            number(&a["approx"]),
-            FigureValue::Bool(a["sign"].as_i64() == Some(1)),
+            count(Some(a.horizon)),
+            number(a.approx),
+            FigureValue::Bool(a.sign == std::cmp::Ordering::Greater),
         ]);
     }
     section.tables.push(alpha);
@@ -382,65 +392,62 @@ fn text_report(args: &ModelArgs, package: &str, json: &Value) -> crate::report::
         "Convergence with the number of samples (without ascent)",
         &["samples", "γ̂_2", "γ̂_K", "shortest N", "α_N"],
     );
-    for r in json["convergence"].as_array().unwrap_or(&empty) {
-        let g = r["gamma"].as_array().unwrap_or(&empty);
+    for r in &e.convergence {
+        let cell = |g: Option<&f64>| g.map_or(FigureValue::Text("-".into()), |g| number(*g));
         convergence.push(vec![
-            count(&r["samples"]),
-            g.get(1).map_or(FigureValue::Text("-".into()), number),
-            g.last().map_or(FigureValue::Text("-".into()), number),
-            count(&r["shortest_horizon"]),
-            number(&r["alpha"]),
+            count(Some(r.samples)),
+            cell(r.gamma.get(1)),
+            cell(r.gamma.last()),
+            count(r.shortest_horizon),
+            r.alpha.map_or(FigureValue::Text("-".into()), number),
         ]);
     }
     section.tables.push(convergence);
-    section.notes.push(match json["shortest_horizon"].as_u64() {
+    section.notes.push(match e.shortest_horizon {
         Some(n) => format!(
             "Shortest horizon with estimated α_N > 0: N = {n} (α_N ≈ {}, so V_∞^μ_N ≤ {} · V_∞ \
              by (2.38)).",
-            json["alpha_shortest"]["approx"], json["performance_bound"]
+            shown(&e.alpha_shortest.as_ref().map(to_f64)),
+            shown(&e.performance_bound)
         ),
         None => format!(
             "No horizon up to K = {} has an estimated α_N > 0; try a larger --max-horizon.",
-            json["max_horizon"]
+            e.max_horizon
         ),
     });
-    let loops = &json["closed_loops"];
-    if loops.is_object() {
+    if let Some(loops) = &report.closed_loops {
         section.notes.push(format!(
             "Closed loops at N = {} from the first {} samples ({} steps each at most): V_N \
              decreased along {} of them, (2.37) with the estimated α_N = {} held along {} \
              ({} violating steps, {} failed solves); the smallest observed decrease ratio \
              (V_N(x_n) − V_N(x_n+1))/ℓ is {}.",
-            loops["horizon"],
-            loops["loops"],
+            loops.horizon,
+            loops.loops,
             LOOP_STEPS,
-            loops["decreasing"],
-            loops["alpha"],
-            loops["satisfied"],
-            loops["violations"],
-            loops["failed_solves"],
-            loops["min_empirical_alpha"]
+            loops.decreasing,
+            shown(&loops.alpha),
+            loops.satisfied,
+            loops.violations,
+            loops.failed_solves,
+            shown(&loops.min_empirical_alpha)
         ));
     }
     section.notes.push(DISCLAIMER.into());
-    report.sections.push(section);
-    report
+    out.sections.push(section);
+    out
 }
 
 /// value_functions.svg: V_N along the closed loops at the estimated horizon.
-fn loops_svg(dir: &Path, loops: &Value) -> CliResult {
+fn loops_svg(dir: &Path, loops: &ClosedLoopCheck) -> CliResult {
     let path = dir.join("value_functions.svg");
-    let empty = Vec::new();
-    let series: Vec<Vec<(f64, f64)>> = loops["value_functions"]
-        .as_array()
-        .unwrap_or(&empty)
+    let series: Vec<Vec<(f64, f64)>> = loops
+        .value_functions
         .iter()
         .map(|v| {
-            v.as_array()
-                .unwrap_or(&empty)
-                .iter()
+            v.iter()
                 .enumerate()
-                .filter_map(|(n, x)| x.as_f64().map(|x| (n as f64, x)))
+                .filter(|(_, x)| x.is_finite())
+                .map(|(n, x)| (n as f64, *x))
                 .collect()
         })
         .collect();
@@ -457,8 +464,7 @@ fn loops_svg(dir: &Path, loops: &Value) -> CliResult {
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let title = format!(
         "V_N along closed loops, N = {} (relaxed Lyapunov inequality (2.37), α = {:.4})",
-        loops["horizon"],
-        loops["alpha"].as_f64().unwrap_or(f64::NAN)
+        loops.horizon, loops.alpha
     );
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 14))
@@ -484,23 +490,22 @@ fn loops_svg(dir: &Path, loops: &Value) -> CliResult {
 }
 
 /// gamma.svg: γ̂_k (final and sampled) against k.
-fn gamma_svg(dir: &Path, json: &Value) -> CliResult {
+fn gamma_svg(dir: &Path, estimate: &EstimateSummary) -> CliResult {
     std::fs::create_dir_all(dir)
         .map_err(|e| CliError::failure(format!("{}: {e}", dir.display())))?;
     let path = dir.join("gamma.svg");
-    let empty = Vec::new();
-    let final_gamma: Vec<(f64, f64)> = json["gamma"]
-        .as_array()
-        .unwrap_or(&empty)
+    let final_gamma: Vec<(f64, f64)> = estimate
+        .gamma
         .iter()
         .enumerate()
-        .filter_map(|(k, g)| g.as_f64().map(|g| ((k + 1) as f64, g)))
+        .filter(|(_, g)| g.is_finite())
+        .map(|(k, g)| ((k + 1) as f64, *g))
         .collect();
-    let sampled: Vec<(f64, f64)> = json["horizons"]
-        .as_array()
-        .unwrap_or(&empty)
+    let sampled: Vec<(f64, f64)> = estimate
+        .horizons
         .iter()
-        .filter_map(|h| Some((h["k"].as_f64()?, h["sampled_sup"].as_f64()?)))
+        .filter(|h| h.sampled_sup.is_finite())
+        .map(|h| (h.k as f64, h.sampled_sup))
         .collect();
     let kmax = final_gamma.len().max(1) as f64;
     let gmax = final_gamma.iter().map(|p| p.1).fold(1.0, f64::max) * 1.05;
