@@ -1028,7 +1028,8 @@ pub fn estimate<M: Model, Q: QpSolver>(
             "model",
             format!(
                 "{} has a terminal cost; the growth bounds of (2.35) are for MPC without \
-                 terminal ingredients",
+                 terminal ingredients (estimate `WithoutTerminalCost(model)` for the MPC \
+                 without it)",
                 M::NAME
             ),
         ));

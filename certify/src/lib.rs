@@ -13,6 +13,7 @@
 //! | [`continuous`] | α_{T,δ} (2.41) of a piecewise-polynomial growth bound B(t), the shortest T | Thm 2.3 |
 //! | [`estimate`] | γ̂_k = sup V_k/ℓ* from samples for any [`Model`](nmpc_runtime::Model), α_N and N̂ from them, closed-loop checks | (2.35)-(2.38) |
 //! | [`monitor`] | the empirical α along a closed loop and violations of (2.37) | (2.37), (2.42) |
+//! | [`terminal`] | a model with its terminal cost removed ([`WithoutTerminalCost`]), to estimate MPC without it | |
 //! | [`exact`], [`polynomial`], [`quadrature`] | exact rationals, piecewise polynomials, Gauss–Kronrod quadrature | |
 //!
 //! Closed-form growth bounds of particular systems (the thesis' chapters) live with their
@@ -48,6 +49,7 @@ pub mod exact;
 pub mod monitor;
 pub mod polynomial;
 pub mod quadrature;
+pub mod terminal;
 
 mod error;
 mod figure;
@@ -55,3 +57,4 @@ mod figure;
 pub use error::CertificateError;
 pub use figure::{Figure, FigureValue};
 pub use num_rational::BigRational;
+pub use terminal::WithoutTerminalCost;

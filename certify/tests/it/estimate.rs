@@ -4,7 +4,7 @@
 
 use nmpc_certify::discrete::alpha_f64;
 use nmpc_certify::estimate::{check_closed_loops, estimate, EstimatorSettings, Sampling, StateBox};
-use nmpc_certify::CertificateError;
+use nmpc_certify::{CertificateError, WithoutTerminalCost};
 use nmpc_runtime::{Model, Ocp, RiccatiQp, RiccatiSettings, SolveStatus, SqpSettings, TimeDomain};
 
 /// `x⁺ = A x + B u`, `ℓ = xᵀ diag(q) x + r u²` on two states and one control, without
@@ -440,4 +440,113 @@ fn grid_sampling_includes_the_corners() {
         let (lo, w) = if i % 2 == 0 { (-1.0, 2.0) } else { (0.0, 2.0) };
         assert!((halton[i] - (lo + w * e)).abs() < 1e-15);
     }
+}
+
+/// [`Linear`] with the terminal cost F(x) = 5‖x‖².
+#[derive(Clone, Copy, Debug)]
+struct WithTerminal(Linear);
+
+impl Model for WithTerminal {
+    const NAME: &'static str = "linear_with_terminal_cost";
+    const NX: usize = 2;
+    const NU: usize = 1;
+    const NP: usize = 0;
+    const NG: usize = 0;
+    const NGT: usize = 0;
+    const TIME_DOMAIN: TimeDomain = TimeDomain::Discrete;
+    const HAS_TERMINAL_COST: bool = true;
+
+    fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], dt: f64, out: &mut [f64]) {
+        self.0.dynamics(x, u, p, dt, out);
+    }
+    fn dynamics_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], dt: f64, out: &mut [f64]) {
+        self.0.dynamics_jacobian(x, u, p, dt, out);
+    }
+    fn stage_cost(&self, x: &[f64], u: &[f64], p: &[f64], dt: f64) -> f64 {
+        self.0.stage_cost(x, u, p, dt)
+    }
+    fn stage_cost_gradient(&self, x: &[f64], u: &[f64], p: &[f64], dt: f64, out: &mut [f64]) {
+        self.0.stage_cost_gradient(x, u, p, dt, out);
+    }
+    #[allow(clippy::too_many_arguments)]
+    fn lagrangian_hessian(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        dt: f64,
+        s: f64,
+        mu: &[f64],
+        nu: &[f64],
+        out: &mut [f64],
+    ) {
+        self.0.lagrangian_hessian(x, u, p, dt, s, mu, nu, out);
+    }
+    fn terminal_cost(&self, x: &[f64], _: &[f64]) -> f64 {
+        5.0 * (x[0] * x[0] + x[1] * x[1])
+    }
+    fn terminal_cost_gradient(&self, x: &[f64], _: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(&[10.0 * x[0], 10.0 * x[1]]);
+    }
+    fn terminal_lagrangian_hessian(
+        &self,
+        _: &[f64],
+        _: &[f64],
+        s: f64,
+        _: &[f64],
+        out: &mut [f64],
+    ) {
+        out.copy_from_slice(&[10.0 * s, 0.0, 0.0, 10.0 * s]);
+    }
+}
+
+#[test]
+fn a_terminal_cost_is_refused_and_can_be_dropped() {
+    let set = StateBox::new(vec![-1.0, -1.0], vec![1.0, 1.0]).unwrap();
+    let s = EstimatorSettings {
+        ascent_starts: 0,
+        ..settings(4, 30)
+    };
+    let with = WithTerminal(coupled());
+    let refused = estimate::<_, RiccatiQp>(|k| Ocp::new(with, k), &set, &s, Default::default());
+    assert!(matches!(
+        refused,
+        Err(CertificateError::InvalidParameter { name: "model", .. })
+    ));
+    // Without F the problem is `coupled()` itself: the same γ̂ as the model that never had
+    // one, and the terminal parts of the wrapper vanish.
+    let dropped = WithoutTerminalCost(with);
+    let est =
+        estimate::<_, RiccatiQp>(|k| Ocp::new(dropped, k), &set, &s, Default::default()).unwrap();
+    let plain =
+        estimate::<_, RiccatiQp>(|k| Ocp::new(coupled(), k), &set, &s, Default::default()).unwrap();
+    for (a, b) in est.gamma.iter().zip(&plain.gamma) {
+        assert!((a - b).abs() <= 1e-9 * b, "{a} vs {b}");
+    }
+    let x = [0.7, -0.3];
+    assert_eq!(dropped.terminal_cost(&x, &[]), 0.0);
+    let mut g = [1.0; 2];
+    dropped.terminal_cost_gradient(&x, &[], &mut g);
+    assert_eq!(g, [0.0; 2]);
+    let mut h = [1.0; 4];
+    dropped.terminal_lagrangian_hessian(&x, &[], 1.0, &[], &mut h);
+    assert_eq!(h, [0.0; 4]);
+    // With F the horizon-k value is larger (V_k + F(x_k) > V_k away from 0).
+    let mut sqp = nmpc_runtime::Sqp::<_, RiccatiQp>::with_qp_settings(
+        Ocp::new(with, 3).unwrap(),
+        tight(),
+        RiccatiSettings::default(),
+    )
+    .unwrap();
+    let mut free = nmpc_runtime::Sqp::<_, RiccatiQp>::with_qp_settings(
+        Ocp::new(dropped, 3).unwrap(),
+        tight(),
+        RiccatiSettings::default(),
+    )
+    .unwrap();
+    let (a, b) = (
+        sqp.solve(&x).unwrap().objective,
+        free.solve(&x).unwrap().objective,
+    );
+    assert!(a > b + 1e-3, "{a} vs {b}");
 }

@@ -52,6 +52,10 @@ pub struct ModelArgs {
     /// Worst samples per horizon from which local ascent starts.
     #[arg(long = "ascent-starts", default_value_t = 3)]
     pub ascent_starts: usize,
+    /// Estimate the MPC without the model's terminal cost (the growth bounds are for MPC
+    /// without terminal ingredients, so a model with a terminal cost is refused otherwise).
+    #[arg(long = "drop-terminal-cost")]
+    pub drop_terminal_cost: bool,
     /// Directory of the generated crate [default: nmpc-certify-MODULE in the temporary
     /// directory]; reused between runs, so later runs build incrementally.
     #[arg(long = "work-dir", value_name = "DIR")]
@@ -78,9 +82,15 @@ pub const DISCLAIMER: &str = "These figures are an estimate from samples, not a 
 
 /// `examples/certify.rs` of the work crate: reads `samples grid max_horizon
 /// ascent_starts` from its arguments (grid 0: Halton) and prints the estimate and its
-/// closed-loop check as an [`EstimateReport`] in JSON.
-pub fn certify_example(package: &str) -> String {
+/// closed-loop check as an [`EstimateReport`] in JSON. With `drop_terminal_cost` the
+/// model is estimated as `WithoutTerminalCost(Model)`.
+pub fn certify_example(package: &str, drop_terminal_cost: bool) -> String {
     let krate = format_ident!("{}", package.replace('-', "_"));
+    let model = if drop_terminal_cost {
+        quote!(nmpc_certify::WithoutTerminalCost(Model))
+    } else {
+        quote!(Model)
+    };
     let (loops, loop_steps) = (LOOPS, LOOP_STEPS);
     let tokens = quote! {
         //! Written by `nmpc certify model`: the growth-bound estimate of the exported model
@@ -125,7 +135,7 @@ pub fn certify_example(package: &str) -> String {
                 ..EstimatorSettings::default()
             };
             let result = StateBox::from_config::<Model>(&config).and_then(|set| {
-                estimate_config::<_, Backend>(Model, &config, &set, &settings, Default::default())
+                estimate_config::<_, Backend>(#model, &config, &set, &settings, Default::default())
             });
             let estimate = match result {
                 Ok(estimate) => estimate,
@@ -144,7 +154,7 @@ pub fn certify_example(package: &str) -> String {
                         horizon: k,
                         ..config.clone()
                     }
-                    .ocp(Model)
+                    .ocp(#model)
                 };
                 check_closed_loops::<_, Backend>(
                     problem,
@@ -206,7 +216,7 @@ pub fn run(args: &ModelArgs) -> CliResult<String> {
         runtime_path: None,
         runtime_version: None,
     })?;
-    add_certify_example(&exported.dir, &exported.package)?;
+    add_certify_example(&exported.dir, &exported.package, args.drop_terminal_cost)?;
     let report = run_example(&exported.dir, args)?;
     if let Some(svg_dir) = &args.svg {
         gamma_svg(svg_dir, &report.estimate)?;
@@ -258,7 +268,7 @@ fn check_state_bounds(path: &Path) -> CliResult {
 /// Adds the estimator to the exported crate: `nmpc-certify` (this repository's, beside the
 /// runtime the crate depends on) as a dev-dependency, so that only the example builds it
 /// and the controller library stays free of it, and `examples/certify.rs`.
-fn add_certify_example(dir: &Path, package: &str) -> CliResult {
+fn add_certify_example(dir: &Path, package: &str, drop_terminal_cost: bool) -> CliResult {
     let io = |p: &Path, e: std::io::Error| CliError::failure(format!("{}: {e}", p.display()));
     let certify = export::repository_root().join("certify");
     if !certify.join("Cargo.toml").is_file() {
@@ -276,7 +286,8 @@ fn add_certify_example(dir: &Path, package: &str) -> CliResult {
     let text = format!("{text}\n# Added by `nmpc certify model`.\n[dev-dependencies]\n{dev}\n");
     std::fs::write(&manifest, text).map_err(|e| io(&manifest, e))?;
     let example = dir.join("examples/certify.rs");
-    std::fs::write(&example, certify_example(package)).map_err(|e| io(&example, e))?;
+    std::fs::write(&example, certify_example(package, drop_terminal_cost))
+        .map_err(|e| io(&example, e))?;
     Ok(())
 }
 
@@ -299,8 +310,13 @@ fn run_example(dir: &Path, args: &ModelArgs) -> CliResult<EstimateReport> {
         let stderr = String::from_utf8_lossy(&output.stderr);
         let tail: Vec<&str> = stderr.lines().rev().take(20).collect();
         let tail: Vec<&str> = tail.into_iter().rev().collect();
+        let hint = if stderr.contains("has a terminal cost") {
+            "\n(pass --drop-terminal-cost to estimate the MPC without it)"
+        } else {
+            ""
+        };
         return Err(CliError::failure(format!(
-            "the estimate in {} failed:\n{}",
+            "the estimate in {} failed:\n{}{hint}",
             dir.display(),
             tail.join("\n")
         )));

@@ -206,15 +206,26 @@ fn bad_parameters_are_usage_errors() {
 const HOLONOMIC_3_6: &str = r#"
 horizon = 2
 params = [0.025, 1.0, 1.0, 2.0, 0.025, 0.025, 0.1]
+qp = "riccati"
 
 [bounds]
 state_lower = [-2.0, -2.0, -3.141592653589793]
 state_upper = [2.0, 2.0, 3.141592653589793]
 path_lower = [-12.0, -12.0, -12.0, -12.0]
 path_upper = [12.0, 12.0, 12.0, 12.0]
+"#;
 
-[solver]
+/// The CSTR of the problem zoo on its operating box X = [0.4, 0.6] × [345, 355] (the
+/// coolant bounds of `zoo::cstr`, 0.1 min intervals).
+const CSTR_BOX: &str = r#"
+dt = 0.1
 qp = "riccati"
+
+[bounds]
+state_lower = [0.4, 345.0]
+state_upper = [0.6, 355.0]
+control_lower = [280.0]
+control_upper = [370.0]
 "#;
 
 fn holonomic_model() -> std::path::PathBuf {
@@ -355,4 +366,67 @@ fn point_stabilisation_estimate_lies_below_the_proven_growth_bound() {
         "--no-wheel-limit",
     ]);
     assert!(!bad.status.success());
+}
+
+/// The zoo's CSTR has a terminal cost: `certify model` refuses it (the growth bounds are
+/// for MPC without terminal ingredients) and, with `--drop-terminal-cost`, estimates the
+/// MPC without it; the horizon it calls stabilising decreases V_N along the closed loops
+/// from the sampled states (checked by the generated program against (2.37)).
+#[test]
+#[ignore = "builds an exported crate in release mode (several minutes)"]
+fn certify_model_drops_a_terminal_cost_on_request() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("certify-model-cstr");
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("cstr.toml");
+    std::fs::write(&config, CSTR_BOX).unwrap();
+    let model =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/src/zoo/cstr_model.rs");
+    let work = dir.join("work");
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "certify".to_string(),
+            "model".into(),
+            "--model".into(),
+            model.to_str().unwrap().into(),
+            "--config".into(),
+            config.to_str().unwrap().into(),
+            "--samples".into(),
+            "100".into(),
+            "--max-horizon".into(),
+            "16".into(),
+            "--work-dir".into(),
+            work.to_str().unwrap().into(),
+        ];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let refused = nmpc(&args(&[]).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("--drop-terminal-cost"), "{err}");
+    let r = json(
+        &args(&["--drop-terminal-cost", "--json"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(r["samples"], 100);
+    let n = r["shortest_horizon"]
+        .as_u64()
+        .expect("a stabilising horizon up to K = 16");
+    let loops = &r["closed_loops"];
+    assert_eq!(loops["horizon"], n);
+    assert_eq!(loops["failed_solves"], 0, "{loops}");
+    assert_eq!(loops["decreasing"], loops["loops"], "{loops}");
+    assert_eq!(loops["satisfied"], loops["loops"], "{loops}");
+    // Failed solves are counted per horizon: solved + failed = samples.
+    for h in r["horizons"].as_array().unwrap() {
+        let failed: u64 = h["failed"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(h["solved"].as_u64().unwrap() + failed, 100, "{h}");
+    }
 }
