@@ -72,7 +72,7 @@ pub struct Setup {
     pub lambda: (f64, f64),
 }
 
-/// The path-speed bound v̄ of (5.6) from [`v_bar`](super::certificate::v_bar), on a grid
+/// The path-speed bound v̄ of (5.6) from [`v_bar`], on a grid
 /// of 20 001 parameter values.
 pub fn path_speed_bound(path: &Path, u_bar: [f64; 3], tau: f64) -> Result<f64, ScenarioError> {
     v_bar(path, u_bar, tau, 20_001).map_err(|e| ScenarioError(e.to_string()))

@@ -46,7 +46,7 @@ impl Weights {
         }
     }
 
-    /// Checks assumption (3.6) exactly ([`check_weights`](super::certificate::check_weights)),
+    /// Checks assumption (3.6) exactly ([`check_weights`]),
     /// reading every weight and λ as the shortest decimal that prints it (so `0.025` is
     /// 1/40, not the nearest double).
     pub fn check_assumption_3_6(&self, lambda: f64) -> Result<WeightCheck, ScenarioError> {

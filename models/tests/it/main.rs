@@ -6,5 +6,6 @@
 
 mod acceleration;
 mod admissible;
+mod estimate;
 mod path_following;
 mod point_stabilization;
