@@ -335,7 +335,8 @@ fn assert_runtime_only_tree(dir: &Path, through: Option<&str>) {
             "nmpc-models",
             "egg",
             "prettyplease",
-            // The certificates' big-number arithmetic (the runtime's `certificates`).
+            // The certificates and their big-number arithmetic (nmpc-certify's).
+            "nmpc-certify",
             "num-bigint",
             "num-rational",
         ] {
