@@ -3,7 +3,9 @@
 //! Write a model as ordinary Rust inside a module annotated with [`nmpc_model`]; the macro
 //! generates exact, simplified derivatives and an implementation of [`Model`] that the
 //! runtime's solvers use. `use nmpc::prelude::*;` brings the attribute and the runtime's
-//! public types into scope. See the README for the model language.
+//! public types into scope. See the README for the model language. Stability certificates
+//! (α_N, the shortest stabilising horizon, growth bounds estimated from samples) are the
+//! crate `nmpc-certify`, which a controller does not need.
 #![warn(missing_docs)]
 
 pub use nmpc_macros::nmpc_model;
