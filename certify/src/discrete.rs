@@ -90,15 +90,16 @@ impl GrowthSequence {
     }
 
     /// γ_i = Σ_{j=0}^{i−1} c_j from a finitely supported rate sequence c_0..c_{L−1}
-    /// (c_j = 0 for j ≥ L), as in (3.5)/(3.7) and (5.11).
+    /// (c_j = 0 for j ≥ L): the bound of an open-loop maneuver that reaches the target in
+    /// L steps with ℓ(x_j, u_j) ≤ c_j ℓ*(x_0), so V_i(x_0) ≤ Σ_{j<i} c_j ℓ*(x_0).
     ///
     /// Requires c_j ≥ 0 and c_0 ≥ 1 (c_0 bounds ℓ(x_0, u_0)/ℓ*(x_0) ≥ 1).
     pub fn from_rates(rates: &[BigRational]) -> Result<Self, CertificateError> {
         Self::rates(rates, false)
     }
 
-    /// γ_i = min{i, Σ_{j=0}^{i−1} c_j} (5.12): the cap i comes from the admissible
-    /// zero control, whose cost over i steps is at most i·ℓ*.
+    /// γ_i = min{i, Σ_{j=0}^{i−1} c_j}: the cap i holds where the zero control is
+    /// admissible and its cost over i steps is at most i·ℓ*.
     pub fn from_rates_capped(rates: &[BigRational]) -> Result<Self, CertificateError> {
         Self::rates(rates, true)
     }

@@ -65,7 +65,7 @@ use serde::{Deserialize, Serialize};
 ///
 /// Any closure `Fn(usize) -> Result<Ocp<M>, E>` (with a displayable `E`) is a family without
 /// state-dependent parameters. Implement the trait when the parameters follow the sample,
-/// as a path refitted around the initial path parameter does (thesis ch. 5).
+/// as a reference path refitted around the initial path parameter does.
 pub trait ProblemFamily<M: Model> {
     /// Why a problem could not be built (reported in [`CertificateError::Problem`]).
     type Error: std::fmt::Display;
@@ -312,8 +312,9 @@ pub enum ColdStarts {
     /// On every sample until [`ADAPTIVE_QUIET`] consecutive cold starts of a horizon have
     /// not improved on the warm start by more than [`COLD_GAIN_TOLERANCE`] (relative),
     /// then on every [`ADAPTIVE_STRIDE`]-th sample of that horizon (and back to every
-    /// sample after the next improvement). On the holonomic robot no cold start ever
-    /// improved a value beyond 3e-8 relative (solver noise), so this halves the time.
+    /// sample after the next improvement). In the measurements of `benches/RESULTS.md` no
+    /// cold start ever improved a value beyond 3e-8 relative (solver noise), so this halves
+    /// the time.
     Adaptive,
     /// Only where the warm start fails.
     OnFailure,
