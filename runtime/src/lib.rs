@@ -1,7 +1,7 @@
 //! Run-time side of nmpc: the [`Model`] trait that generated code implements, the optimal
 //! control problem ([`Ocp`]), the multiple-shooting SQP solver ([`Sqp`]) with its QP
-//! backends ([`qp`]), closed-loop simulation ([`closed_loop`]) and the stability
-//! certificates of the thesis (cargo feature `certificates`, on by default).
+//! backends ([`qp`]) and closed-loop simulation ([`closed_loop`]). Stability certificates
+//! (α_N, estimated growth bounds, the closed-loop monitor) are the crate `nmpc-certify`.
 //!
 //! ```text
 //! Model ──> Ocp (horizon, bounds, per-stage parameters)
@@ -22,7 +22,7 @@
 //! when a solver is built and never during a solve): `f64`'s elementary functions then come
 //! from libm ([`special::FloatMath`]) and there is no clock ([`clock`]: timings are zero and
 //! time limits are refused). The Riccati backend, [`Controller`] and the closed loop work
-//! either way; `clarabel`, `serde` and `certificates` imply `std`.
+//! either way; `clarabel` and `serde` imply `std` (as does `nmpc-certify`, the certificates).
 //!
 //!
 //! ```
@@ -75,8 +75,6 @@ extern crate alloc;
 
 mod prelude;
 
-#[cfg(feature = "certificates")]
-pub mod certificates;
 pub mod clock;
 pub mod closed_loop;
 pub mod controller;

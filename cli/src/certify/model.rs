@@ -1,21 +1,25 @@
 //! `nmpc certify model --model FILE.rs --config controller.toml`: estimated growth bounds
 //! γ̂_k, α_N and the shortest stabilising horizon for any model
-//! (`nmpc_runtime::certificates::estimate`).
+//! (`nmpc_certify::estimate`).
 //!
 //! The command cannot evaluate a model given as a file in-process (its kernels are
 //! generated Rust), so it exports the model with `nmpc export` into a work directory, adds
-//! the example `examples/certify.rs` (generated with `quote!`; it calls the runtime's
-//! `estimate_config` on the exported model and configuration and prints the estimate as
-//! JSON), builds and runs it with `cargo run --release`, and reports what it printed. The
-//! state set sampled is the configuration's state bounds, which must therefore be finite.
+//! the example `examples/certify.rs` (generated with `quote!`; it calls `nmpc_certify`'s
+//! `estimate_config` on the exported model and configuration and prints an
+//! [`EstimateReport`] as JSON), builds and runs it with `cargo run --release`, and reads
+//! the report back with its `serde` implementation. The state set sampled is the
+//! configuration's state bounds, which must therefore be finite.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use clap::Args;
-use nmpc_runtime::certificates::FigureValue;
+use nmpc_certify::estimate::{ClosedLoopCheck, EstimateReport, EstimateSummary};
+use nmpc_certify::exact::to_f64;
+use nmpc_certify::FigureValue;
 use plotters::prelude::*;
 use quote::{format_ident, quote};
+use serde::Serialize;
 use serde_json::Value;
 
 use super::{new_report, param, text, OutputArgs};
@@ -48,6 +52,10 @@ pub struct ModelArgs {
     /// Worst samples per horizon from which local ascent starts.
     #[arg(long = "ascent-starts", default_value_t = 3)]
     pub ascent_starts: usize,
+    /// Estimate the MPC without the model's terminal cost (the growth bounds are for MPC
+    /// without terminal ingredients, so a model with a terminal cost is refused otherwise).
+    #[arg(long = "drop-terminal-cost")]
+    pub drop_terminal_cost: bool,
     /// Directory of the generated crate [default: nmpc-certify-MODULE in the temporary
     /// directory]; reused between runs, so later runs build incrementally.
     #[arg(long = "work-dir", value_name = "DIR")]
@@ -73,17 +81,25 @@ pub const DISCLAIMER: &str = "These figures are an estimate from samples, not a 
      point-stabilization`, `path-following`), that bound is the certificate.";
 
 /// `examples/certify.rs` of the work crate: reads `samples grid max_horizon
-/// ascent_starts` from its arguments (grid 0: Halton) and prints the estimate as JSON.
-pub fn certify_example(package: &str) -> String {
+/// ascent_starts` from its arguments (grid 0: Halton) and prints the estimate and its
+/// closed-loop check as an [`EstimateReport`] in JSON. With `drop_terminal_cost` the
+/// model is estimated as `WithoutTerminalCost(Model)`.
+pub fn certify_example(package: &str, drop_terminal_cost: bool) -> String {
     let krate = format_ident!("{}", package.replace('-', "_"));
+    let model = if drop_terminal_cost {
+        quote!(nmpc_certify::WithoutTerminalCost(Model))
+    } else {
+        quote!(Model)
+    };
     let (loops, loop_steps) = (LOOPS, LOOP_STEPS);
     let tokens = quote! {
         //! Written by `nmpc certify model`: the growth-bound estimate of the exported model
         //! on the state bounds of its configuration, printed as JSON.
 
         use #krate::{config, Backend, Model, NX};
-        use nmpc_runtime::certificates::estimate::{
-            check_closed_loops, estimate_config, EstimatorSettings, Sampling, StateBox,
+        use nmpc_certify::estimate::{
+            check_closed_loops, estimate_config, EstimateReport, EstimatorSettings, Sampling,
+            StateBox,
         };
         use nmpc_runtime::ControllerConfig;
 
@@ -119,7 +135,7 @@ pub fn certify_example(package: &str) -> String {
                 ..EstimatorSettings::default()
             };
             let result = StateBox::from_config::<Model>(&config).and_then(|set| {
-                estimate_config::<_, Backend>(Model, &config, &set, &settings, Default::default())
+                estimate_config::<_, Backend>(#model, &config, &set, &settings, Default::default())
             });
             let estimate = match result {
                 Ok(estimate) => estimate,
@@ -138,7 +154,7 @@ pub fn certify_example(package: &str) -> String {
                         horizon: k,
                         ..config.clone()
                     }
-                    .ocp(Model)
+                    .ocp(#model)
                 };
                 check_closed_loops::<_, Backend>(
                     problem,
@@ -152,11 +168,11 @@ pub fn certify_example(package: &str) -> String {
                 )
                 .ok()
             });
-            println!(
-                "{{\"estimate\":{},\"closed_loops\":{}}}",
-                estimate.to_json(),
-                loops.map_or_else(|| "null".to_string(), |l| l.to_json())
-            );
+            let report = EstimateReport {
+                estimate: estimate.summary(),
+                closed_loops: loops,
+            };
+            println!("{}", report.to_json());
         }
     };
     let file: syn::File = match syn::parse2(tokens.clone()) {
@@ -200,29 +216,28 @@ pub fn run(args: &ModelArgs) -> CliResult<String> {
         runtime_path: None,
         runtime_version: None,
     })?;
-    add_certify_example(&exported.dir, &exported.package)?;
-    let output = run_example(&exported.dir, args)?;
-    let mut json = output["estimate"].clone();
-    if let Value::Object(map) = &mut json {
-        map.insert("closed_loops".into(), output["closed_loops"].clone());
-    }
+    add_certify_example(&exported.dir, &exported.package, args.drop_terminal_cost)?;
+    let report = run_example(&exported.dir, args)?;
     if let Some(svg_dir) = &args.svg {
-        gamma_svg(svg_dir, &json)?;
-        if json["closed_loops"].is_object() {
-            loops_svg(svg_dir, &json["closed_loops"])?;
+        gamma_svg(svg_dir, &report.estimate)?;
+        if let Some(loops) = &report.closed_loops {
+            loops_svg(svg_dir, loops)?;
         }
     }
     if args.output.json {
-        let mut value = json;
+        // The estimate's own fields, then its closed loops and the disclaimer.
+        let encode = |e: serde_json::Error| CliError::failure(format!("cannot encode JSON: {e}"));
+        let mut value = serde_json::to_value(&report.estimate).map_err(encode)?;
         if let Value::Object(map) = &mut value {
+            let loops = serde_json::to_value(&report.closed_loops).map_err(encode)?;
+            map.insert("closed_loops".into(), loops);
             map.insert("note".into(), Value::String(DISCLAIMER.into()));
         }
-        let mut s = serde_json::to_string_pretty(&value)
-            .map_err(|e| CliError::failure(format!("cannot encode JSON: {e}")))?;
+        let mut s = serde_json::to_string_pretty(&value).map_err(encode)?;
         s.push('\n');
         return Ok(s);
     }
-    Ok(text_report(args, &exported.package, &json).to_text())
+    Ok(text_report(args, &exported.package, &report).to_text())
 }
 
 /// The sampled set is the configuration's state box: refuse a configuration without
@@ -250,32 +265,34 @@ fn check_state_bounds(path: &Path) -> CliResult {
     Ok(())
 }
 
-/// Adds the estimator to the exported crate: the runtime with its `certificates` feature
-/// as a dev-dependency (features of one package unify, so the example sees it; the
-/// library itself still builds without it) and `examples/certify.rs`.
-fn add_certify_example(dir: &Path, package: &str) -> CliResult {
+/// Adds the estimator to the exported crate: `nmpc-certify` (this repository's, beside the
+/// runtime the crate depends on) as a dev-dependency, so that only the example builds it
+/// and the controller library stays free of it, and `examples/certify.rs`.
+fn add_certify_example(dir: &Path, package: &str, drop_terminal_cost: bool) -> CliResult {
     let io = |p: &Path, e: std::io::Error| CliError::failure(format!("{}: {e}", p.display()));
+    let certify = export::repository_root().join("certify");
+    if !certify.join("Cargo.toml").is_file() {
+        return Err(CliError::failure(format!(
+            "this repository's nmpc-certify is not at {} any more",
+            certify.display()
+        )));
+    }
     let manifest = dir.join("Cargo.toml");
     let text = std::fs::read_to_string(&manifest).map_err(|e| io(&manifest, e))?;
-    let runtime = text
-        .lines()
-        .find(|l| l.starts_with("nmpc-runtime = "))
-        .ok_or_else(|| {
-            CliError::failure("the exported Cargo.toml has no nmpc-runtime dependency")
-        })?;
-    let dev = runtime
-        .replace(", default-features = false", "")
-        .replace(", features = [\"clarabel\"]", "")
-        .replace(" }", ", features = [\"certificates\"] }");
+    let dev = format!(
+        "nmpc-certify = {{ path = {} }}",
+        export::files::toml_string(&certify.display().to_string())
+    );
     let text = format!("{text}\n# Added by `nmpc certify model`.\n[dev-dependencies]\n{dev}\n");
     std::fs::write(&manifest, text).map_err(|e| io(&manifest, e))?;
     let example = dir.join("examples/certify.rs");
-    std::fs::write(&example, certify_example(package)).map_err(|e| io(&example, e))?;
+    std::fs::write(&example, certify_example(package, drop_terminal_cost))
+        .map_err(|e| io(&example, e))?;
     Ok(())
 }
 
-/// Builds and runs the example; its stdout is the estimate's JSON.
-fn run_example(dir: &Path, args: &ModelArgs) -> CliResult<Value> {
+/// Builds and runs the example; its stdout is the [`EstimateReport`] as JSON.
+fn run_example(dir: &Path, args: &ModelArgs) -> CliResult<EstimateReport> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let grid = args.grid.unwrap_or(0);
     let output = Command::new(cargo)
@@ -293,8 +310,13 @@ fn run_example(dir: &Path, args: &ModelArgs) -> CliResult<Value> {
         let stderr = String::from_utf8_lossy(&output.stderr);
         let tail: Vec<&str> = stderr.lines().rev().take(20).collect();
         let tail: Vec<&str> = tail.into_iter().rev().collect();
+        let hint = if stderr.contains("has a terminal cost") {
+            "\n(pass --drop-terminal-cost to estimate the MPC without it)"
+        } else {
+            ""
+        };
         return Err(CliError::failure(format!(
-            "the estimate in {} failed:\n{}",
+            "the estimate in {} failed:\n{}{hint}",
             dir.display(),
             tail.join("\n")
         )));
@@ -303,29 +325,40 @@ fn run_example(dir: &Path, args: &ModelArgs) -> CliResult<Value> {
         .map_err(|e| CliError::failure(format!("cannot read the estimate's JSON: {e}")))
 }
 
-fn number(v: &Value) -> FigureValue {
-    match v.as_f64() {
-        Some(x) => FigureValue::Real(x),
-        None => FigureValue::Text("-".into()),
+/// A real for a table cell, `-` where there is none (NaN: a `null` in the report).
+fn number(x: f64) -> FigureValue {
+    if x.is_finite() {
+        FigureValue::Real(x)
+    } else {
+        FigureValue::Text("-".into())
     }
 }
 
-fn count(v: &Value) -> FigureValue {
-    v.as_u64()
-        .map_or(FigureValue::Text("-".into()), FigureValue::Integer)
+/// A count for a table cell, `-` where there is none.
+fn count(n: Option<usize>) -> FigureValue {
+    n.map_or(FigureValue::Text("-".into()), |n| {
+        FigureValue::Integer(n as u64)
+    })
+}
+
+/// A value as the report's JSON writes it (`null` for a missing or non-finite number), for
+/// the notes.
+fn shown<T: Serialize>(value: &T) -> String {
+    serde_json::to_string(value).unwrap_or_else(|_| "null".into())
 }
 
 /// The estimate as a text report.
-fn text_report(args: &ModelArgs, package: &str, json: &Value) -> crate::report::Report {
-    let mut report = new_report(
+fn text_report(args: &ModelArgs, package: &str, report: &EstimateReport) -> crate::report::Report {
+    let e: &EstimateSummary = &report.estimate;
+    let mut out = new_report(
         "model_estimate",
         &format!("Estimated growth bounds of `{package}` (an estimate, not a proof)"),
     );
-    report.parameters = vec![
+    out.parameters = vec![
         param("model", text(args.model.display().to_string())),
         param("config", text(args.config.display().to_string())),
-        param("samples", count(&json["samples"])),
-        param("K", count(&json["max_horizon"])),
+        param("samples", count(Some(e.samples))),
+        param("K", count(Some(e.max_horizon))),
         param(
             "ascent starts per horizon",
             FigureValue::Integer(args.ascent_starts as u64),
@@ -345,21 +378,15 @@ fn text_report(args: &ModelArgs, package: &str, json: &Value) -> crate::report::
             "cold better",
         ],
     );
-    let empty = Vec::new();
-    let horizons = json["horizons"].as_array().unwrap_or(&empty);
-    let gammas = json["gamma"].as_array().unwrap_or(&empty);
-    for (h, g) in horizons.iter().zip(gammas) {
-        let failed: u64 = h["failed"]
-            .as_object()
-            .map_or(0, |m| m.values().filter_map(Value::as_u64).sum());
+    for (h, g) in e.horizons.iter().zip(&e.gamma) {
         gamma.push(vec![
-            count(&h["k"]),
-            number(g),
-            number(&h["sampled_sup"]),
-            number(&h["ascent_sup"]),
-            count(&h["solved"]),
-            FigureValue::Integer(failed),
-            count(&h["cold_better"]),
+            count(Some(h.k)),
+            number(*g),
+            number(h.sampled_sup),
+            number(h.ascent_sup),
+            count(Some(h.solved)),
+            count(Some(h.failed_samples())),
+            count(Some(h.cold_better)),
         ]);
     }
     section.tables.push(gamma);
@@ -368,11 +395,11 @@ fn text_report(args: &ModelArgs, package: &str, json: &Value) -> crate::report::
         "α_N of (2.36) from γ̂ (exact sign)",
         &["N", "α_N", "α_N > 0"],
     );
-    for a in json["alpha"].as_array().unwrap_or(&empty) {
+    for a in &e.alpha {
         alpha.push(vec![
-            count(&a["N"]),
-            number(&a["approx"]),
-            FigureValue::Bool(a["sign"].as_i64() == Some(1)),
+            count(Some(a.horizon)),
+            number(a.approx),
+            FigureValue::Bool(a.sign == std::cmp::Ordering::Greater),
         ]);
     }
     section.tables.push(alpha);
@@ -381,65 +408,62 @@ fn text_report(args: &ModelArgs, package: &str, json: &Value) -> crate::report::
         "Convergence with the number of samples (without ascent)",
         &["samples", "γ̂_2", "γ̂_K", "shortest N", "α_N"],
     );
-    for r in json["convergence"].as_array().unwrap_or(&empty) {
-        let g = r["gamma"].as_array().unwrap_or(&empty);
+    for r in &e.convergence {
+        let cell = |g: Option<&f64>| g.map_or(FigureValue::Text("-".into()), |g| number(*g));
         convergence.push(vec![
-            count(&r["samples"]),
-            g.get(1).map_or(FigureValue::Text("-".into()), number),
-            g.last().map_or(FigureValue::Text("-".into()), number),
-            count(&r["shortest_horizon"]),
-            number(&r["alpha"]),
+            count(Some(r.samples)),
+            cell(r.gamma.get(1)),
+            cell(r.gamma.last()),
+            count(r.shortest_horizon),
+            r.alpha.map_or(FigureValue::Text("-".into()), number),
         ]);
     }
     section.tables.push(convergence);
-    section.notes.push(match json["shortest_horizon"].as_u64() {
+    section.notes.push(match e.shortest_horizon {
         Some(n) => format!(
             "Shortest horizon with estimated α_N > 0: N = {n} (α_N ≈ {}, so V_∞^μ_N ≤ {} · V_∞ \
              by (2.38)).",
-            json["alpha_shortest"]["approx"], json["performance_bound"]
+            shown(&e.alpha_shortest.as_ref().map(to_f64)),
+            shown(&e.performance_bound)
         ),
         None => format!(
             "No horizon up to K = {} has an estimated α_N > 0; try a larger --max-horizon.",
-            json["max_horizon"]
+            e.max_horizon
         ),
     });
-    let loops = &json["closed_loops"];
-    if loops.is_object() {
+    if let Some(loops) = &report.closed_loops {
         section.notes.push(format!(
             "Closed loops at N = {} from the first {} samples ({} steps each at most): V_N \
              decreased along {} of them, (2.37) with the estimated α_N = {} held along {} \
              ({} violating steps, {} failed solves); the smallest observed decrease ratio \
              (V_N(x_n) − V_N(x_n+1))/ℓ is {}.",
-            loops["horizon"],
-            loops["loops"],
+            loops.horizon,
+            loops.loops,
             LOOP_STEPS,
-            loops["decreasing"],
-            loops["alpha"],
-            loops["satisfied"],
-            loops["violations"],
-            loops["failed_solves"],
-            loops["min_empirical_alpha"]
+            loops.decreasing,
+            shown(&loops.alpha),
+            loops.satisfied,
+            loops.violations,
+            loops.failed_solves,
+            shown(&loops.min_empirical_alpha)
         ));
     }
     section.notes.push(DISCLAIMER.into());
-    report.sections.push(section);
-    report
+    out.sections.push(section);
+    out
 }
 
 /// value_functions.svg: V_N along the closed loops at the estimated horizon.
-fn loops_svg(dir: &Path, loops: &Value) -> CliResult {
+fn loops_svg(dir: &Path, loops: &ClosedLoopCheck) -> CliResult {
     let path = dir.join("value_functions.svg");
-    let empty = Vec::new();
-    let series: Vec<Vec<(f64, f64)>> = loops["value_functions"]
-        .as_array()
-        .unwrap_or(&empty)
+    let series: Vec<Vec<(f64, f64)>> = loops
+        .value_functions
         .iter()
         .map(|v| {
-            v.as_array()
-                .unwrap_or(&empty)
-                .iter()
+            v.iter()
                 .enumerate()
-                .filter_map(|(n, x)| x.as_f64().map(|x| (n as f64, x)))
+                .filter(|(_, x)| x.is_finite())
+                .map(|(n, x)| (n as f64, *x))
                 .collect()
         })
         .collect();
@@ -456,8 +480,7 @@ fn loops_svg(dir: &Path, loops: &Value) -> CliResult {
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let title = format!(
         "V_N along closed loops, N = {} (relaxed Lyapunov inequality (2.37), α = {:.4})",
-        loops["horizon"],
-        loops["alpha"].as_f64().unwrap_or(f64::NAN)
+        loops.horizon, loops.alpha
     );
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 14))
@@ -483,23 +506,22 @@ fn loops_svg(dir: &Path, loops: &Value) -> CliResult {
 }
 
 /// gamma.svg: γ̂_k (final and sampled) against k.
-fn gamma_svg(dir: &Path, json: &Value) -> CliResult {
+fn gamma_svg(dir: &Path, estimate: &EstimateSummary) -> CliResult {
     std::fs::create_dir_all(dir)
         .map_err(|e| CliError::failure(format!("{}: {e}", dir.display())))?;
     let path = dir.join("gamma.svg");
-    let empty = Vec::new();
-    let final_gamma: Vec<(f64, f64)> = json["gamma"]
-        .as_array()
-        .unwrap_or(&empty)
+    let final_gamma: Vec<(f64, f64)> = estimate
+        .gamma
         .iter()
         .enumerate()
-        .filter_map(|(k, g)| g.as_f64().map(|g| ((k + 1) as f64, g)))
+        .filter(|(_, g)| g.is_finite())
+        .map(|(k, g)| ((k + 1) as f64, *g))
         .collect();
-    let sampled: Vec<(f64, f64)> = json["horizons"]
-        .as_array()
-        .unwrap_or(&empty)
+    let sampled: Vec<(f64, f64)> = estimate
+        .horizons
         .iter()
-        .filter_map(|h| Some((h["k"].as_f64()?, h["sampled_sup"].as_f64()?)))
+        .filter(|h| h.sampled_sup.is_finite())
+        .map(|h| (h.k as f64, h.sampled_sup))
         .collect();
     let kmax = final_gamma.len().max(1) as f64;
     let gmax = final_gamma.iter().map(|p| p.1).fold(1.0, f64::max) * 1.05;

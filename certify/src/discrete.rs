@@ -24,10 +24,11 @@
 //! Validity of a sequence: V_i ≥ ℓ* forces γ_i ≥ 1, and Theorem 2.2 asks for a
 //! non-decreasing sequence; [`GrowthSequence`] rejects anything else.
 
-use super::exact::{int, one, to_f64};
-use super::{BigRational, CertificateError};
+use crate::exact::{int, one, to_f64};
+use crate::{BigRational, CertificateError};
 use num_bigint::{BigInt, Sign};
 use num_traits::{One, Signed, Zero};
+use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 
 /// A growth sequence γ_1, γ_2, … (2.35), stored exactly.
@@ -89,15 +90,16 @@ impl GrowthSequence {
     }
 
     /// γ_i = Σ_{j=0}^{i−1} c_j from a finitely supported rate sequence c_0..c_{L−1}
-    /// (c_j = 0 for j ≥ L), as in (3.5)/(3.7) and (5.11).
+    /// (c_j = 0 for j ≥ L): the bound of an open-loop maneuver that reaches the target in
+    /// L steps with ℓ(x_j, u_j) ≤ c_j ℓ*(x_0), so V_i(x_0) ≤ Σ_{j<i} c_j ℓ*(x_0).
     ///
     /// Requires c_j ≥ 0 and c_0 ≥ 1 (c_0 bounds ℓ(x_0, u_0)/ℓ*(x_0) ≥ 1).
     pub fn from_rates(rates: &[BigRational]) -> Result<Self, CertificateError> {
         Self::rates(rates, false)
     }
 
-    /// γ_i = min{i, Σ_{j=0}^{i−1} c_j} (5.12): the cap i comes from the admissible
-    /// zero control, whose cost over i steps is at most i·ℓ*.
+    /// γ_i = min{i, Σ_{j=0}^{i−1} c_j}: the cap i holds where the zero control is
+    /// admissible and its cost over i steps is at most i·ℓ*.
     pub fn from_rates_capped(rates: &[BigRational]) -> Result<Self, CertificateError> {
         Self::rates(rates, true)
     }
@@ -354,15 +356,43 @@ impl GrowthSequence {
     }
 }
 
-/// One row of [`GrowthSequence::alpha_table`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One row of [`GrowthSequence::alpha_table`]. Serialised as `{"N", "sign", "approx"}`
+/// with the sign as −1, 0 or 1 (`approx` is `null` if it is not finite).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AlphaEntry {
     /// N.
+    #[serde(rename = "N")]
     pub horizon: usize,
     /// The exact sign of α_N (`Greater`: stabilising).
+    #[serde(with = "sign")]
     pub sign: Ordering,
     /// α_N rounded to the nearest double (display only).
+    #[serde(with = "crate::figure::nullable")]
     pub approx: f64,
+}
+
+/// An [`Ordering`] relative to zero as the sign −1, 0 or 1.
+mod sign {
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer, Serializer};
+    use std::cmp::Ordering;
+
+    pub(super) fn serialize<S: Serializer>(s: &Ordering, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_i8(*s as i8)
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<Ordering, D::Error> {
+        match i8::deserialize(deserializer)? {
+            -1 => Ok(Ordering::Less),
+            0 => Ok(Ordering::Equal),
+            1 => Ok(Ordering::Greater),
+            other => Err(D::Error::custom(format!(
+                "a sign is -1, 0 or 1, got {other}"
+            ))),
+        }
+    }
 }
 
 /// α = 1 − C·C2/((A − C)(A2 − C2)) as (numerator, denominator > 0), for integer products.
