@@ -15,7 +15,15 @@
 //! trait's. `#[nmpc_model]` emits that import into every model module, so a model's own code
 //! needs nothing.
 
-/// `f64`'s elementary functions, from `std` or from libm (see the [module](self) docs).
+/// `f64`'s elementary functions, from `std` or from libm.
+///
+/// `core` has `f64`'s arithmetic, `abs`, `min`, `max`, `copysign` and `signum`, but not
+/// `sin`, `sqrt` or `exp`. With the cargo feature `std` (on by default) each method calls
+/// `std`'s method of the same name, so a `std` build computes exactly what it would without
+/// this trait; without it each calls libm (accurate to about one ulp; results may differ
+/// from `std`'s in the last bits). Bring it into scope with `use nmpc_special::FloatMath as
+/// _;` and call `x.sin()` as usual: inherent methods take precedence, so `std` builds use
+/// them. `#[nmpc_model]` emits that import into every model module.
 pub trait FloatMath: Sized {
     /// Sine (radians).
     fn sin(self) -> Self;
