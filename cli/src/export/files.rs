@@ -775,38 +775,45 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
             u: *mut f64,
             report: *mut #report,
         ) -> i32 {
-            guarded(|| {
-                let (Some(c), Some(x), Some(p)) = (
-                    unsafe { controller.as_mut() },
-                    unsafe { slice(x, NX) },
-                    unsafe { slice(params, NP) },
-                ) else {
-                    return #null;
-                };
-                if u.is_null() && NU > 0 {
-                    return #null;
-                }
-                let mut control = [0.0; NU];
-                let result = c.step(x, p, &mut control);
-                unsafe { finish_step(result, &control, u, report) }
-            })
+            guarded(|| unsafe { step_with(controller, x, params, NP, u, report, Controller::step) })
         }
 
-        /// Writes a step's control and report to C (`u` non-NULL unless NU is 0, `report`
-        /// may be NULL) and returns its code.
+        /// A step's pointer checks, the step `step` (`Controller::step` or
+        /// `Controller::step_with_stage_params`) over `params_len` parameters, and the
+        /// control and report written to C; returns the step's code.
         ///
         /// # Safety
-        /// `u` points to NU writable doubles, a non-NULL `report` to a report.
-        unsafe fn finish_step(
-            result: Result<#krate::nmpc_runtime::StepReport, #krate::nmpc_runtime::ControllerError>,
-            control: &[f64; NU],
+        /// As the `_step` functions: the arrays have their sizes, a non-NULL `report`
+        /// points to a report.
+        unsafe fn step_with(
+            controller: *mut Controller,
+            x: *const f64,
+            params: *const f64,
+            params_len: usize,
             u: *mut f64,
             report: *mut #report,
+            step: fn(
+                &mut Controller,
+                &[f64],
+                &[f64],
+                &mut [f64],
+            ) -> Result<#krate::nmpc_runtime::StepReport, #krate::nmpc_runtime::ControllerError>,
         ) -> i32 {
-            match result {
+            let (Some(c), Some(x), Some(p)) = (
+                unsafe { controller.as_mut() },
+                unsafe { slice(x, NX) },
+                unsafe { slice(params, params_len) },
+            ) else {
+                return #null;
+            };
+            if u.is_null() && NU > 0 {
+                return #null;
+            }
+            let mut control = [0.0; NU];
+            match step(c, x, p, &mut control) {
                 Ok(r) => {
                     if NU > 0 {
-                        unsafe { std::slice::from_raw_parts_mut(u, NU) }.copy_from_slice(control);
+                        unsafe { std::slice::from_raw_parts_mut(u, NU) }.copy_from_slice(&control);
                     }
                     if let Some(out) = unsafe { report.as_mut() } {
                         *out = #report {
@@ -843,20 +850,16 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
             u: *mut f64,
             report: *mut #report,
         ) -> i32 {
-            guarded(|| {
-                let (Some(c), Some(x), Some(p)) = (
-                    unsafe { controller.as_mut() },
-                    unsafe { slice(x, NX) },
-                    unsafe { slice(stage_params, stage_params_len) },
-                ) else {
-                    return #null;
-                };
-                if u.is_null() && NU > 0 {
-                    return #null;
-                }
-                let mut control = [0.0; NU];
-                let result = c.step_with_stage_params(x, p, &mut control);
-                unsafe { finish_step(result, &control, u, report) }
+            guarded(|| unsafe {
+                step_with(
+                    controller,
+                    x,
+                    stage_params,
+                    stage_params_len,
+                    u,
+                    report,
+                    Controller::step_with_stage_params,
+                )
             })
         }
 
