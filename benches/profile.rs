@@ -11,7 +11,8 @@
 //! recorded state instead of a full solve; `--riccati-tol T` sets the Riccati backend's
 //! `tol_gap` and `tol_feas` to `T` (to measure what the QP tolerance costs in iterations),
 //! `--warm-floor F` its `warm_start_floor` (the floor of a warm start's slacks and
-//! multipliers), `--globalization merit|filter|full` the loop's step acceptance.
+//! multipliers), `--globalization merit|filter|full` the loop's step acceptance, `--no-soc`
+//! turns the filter's second-order correction off.
 //!
 //! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
 //! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).
@@ -57,6 +58,8 @@ struct Options<'a> {
     warm_floor: Option<f64>,
     /// Overrides the loop's globalisation.
     globalization: Option<nmpc::Globalization>,
+    /// Turns the second-order correction off.
+    no_soc: bool,
 }
 
 /// The positive, finite value following option `name`.
@@ -82,11 +85,13 @@ impl<'a> Options<'a> {
             riccati_tol: None,
             warm_floor: None,
             globalization: None,
+            no_soc: false,
         };
         let mut rest = rest.iter();
         while let Some(arg) = rest.next() {
             match arg.as_str() {
                 "rti" => options.mode = SqpMode::RealTimeIteration,
+                "--no-soc" => options.no_soc = true,
                 "--riccati-tol" => options.riccati_tol = Some(positive(arg, &mut rest)?),
                 "--warm-floor" => options.warm_floor = Some(positive(arg, &mut rest)?),
                 "--globalization" => {
@@ -110,6 +115,9 @@ fn run<M: Model + Clone>(mut r: Replay<M>, options: &Options) {
     let mode = options.mode;
     if let Some(g) = options.globalization {
         r.settings.globalization = g;
+    }
+    if options.no_soc {
+        r.settings.second_order_correction = false;
     }
     let (total, qp_iterations, iterations) = match options.backend {
         "riccati" => {
@@ -149,7 +157,7 @@ fn main() {
     let (name, options) = match parsed {
         Ok(parsed) => parsed,
         Err(e) => {
-            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T] [--warm-floor F] [--globalization merit|filter|full]");
+            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T] [--warm-floor F] [--globalization merit|filter|full] [--no-soc]");
             std::process::exit(2);
         }
     };

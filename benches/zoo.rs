@@ -33,6 +33,13 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
     vec![
         ("exact merit", with(Exact, MeritLineSearch, Mirror)),
         ("exact filter", with(Exact, Filter, Mirror)),
+        (
+            "exact filter no SOC",
+            SqpSettings {
+                second_order_correction: false,
+                ..with(Exact, Filter, Mirror)
+            },
+        ),
         ("exact full", with(Exact, FullStep, Mirror)),
         ("exact clip merit", with(Exact, MeritLineSearch, Clip)),
         ("exact clip filter", with(Exact, Filter, Clip)),
@@ -42,6 +49,13 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
         ("exact clip LM 10 filter", damped(10.0, Clip)),
         ("GN merit", with(CostOnly, MeritLineSearch, Mirror)),
         ("GN filter", with(CostOnly, Filter, Mirror)),
+        (
+            "GN filter no SOC",
+            SqpSettings {
+                second_order_correction: false,
+                ..with(CostOnly, Filter, Mirror)
+            },
+        ),
         ("GN full", with(CostOnly, FullStep, Mirror)),
     ]
 }

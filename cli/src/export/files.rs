@@ -214,6 +214,7 @@ fn settings_expr(c: &Resolved) -> TokenStream {
         variant(&s.globalization),
     );
     let (me, rht) = (f64_tokens(s.min_eigenvalue), s.reduced_hessian_test);
+    let soc = s.second_order_correction;
     let damping = f64_tokens(s.damping);
     let (armijo, backtrack, min_step, pf) = (
         f64_tokens(s.armijo),
@@ -235,6 +236,7 @@ fn settings_expr(c: &Resolved) -> TokenStream {
             reduced_hessian_test: #rht,
             damping: #damping,
             globalization: Globalization::#glob,
+            second_order_correction: #soc,
             armijo: #armijo,
             backtrack: #backtrack,
             min_step: #min_step,

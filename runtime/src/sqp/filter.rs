@@ -21,8 +21,9 @@
 //! `θ_max = 10⁴ max(1, θ(w₀))`, `θ_min = 10⁻⁴ max(1, θ(w₀))` with `w₀` the solve's first
 //! iterate; `η` and the backtracking factor are the settings' `armijo` and `backtrack`.
 //!
-//! No second-order correction (Wächter & Biegler §2.4) is taken yet: it needs a second
-//! QP solve per rejected full step, through [`crate::QpSolver::update`].
+//! When the full step is rejected and does not reduce `θ`, one second-order correction
+//! (Wächter & Biegler §2.4 with `p_max = 1`; [`super::correction`]) is judged by the same
+//! tests before backtracking, if [`crate::SqpSettings::second_order_correction`] is on.
 //!
 //! As in [`super::line_search`], the tests allow for rounding in `φ`, for the QP's duality
 //! gap (`α · gap` on `φ`) and for the linearised dynamics defect that the step as taken

@@ -3,6 +3,7 @@
 //! QP with `r_0 = x̂ − x_0`, solve it, globalise the step (see [`super::globalization`]),
 //! take it.
 
+use super::correction::SecondOrderCorrection;
 use super::globalization::Step;
 use super::line_search::LineSearch;
 use super::SqpMode;
@@ -94,9 +95,26 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
                 bounds: &self.bounds,
                 x0: &self.x0,
             };
-            let search = self.globalizer.search(&step, &mut self.trial, deadline);
-            let alpha = match search {
-                LineSearch::Accepted(alpha) => alpha,
+            let mut corrector = SecondOrderCorrection {
+                dims: &self.dims,
+                qp: &mut self.qp,
+                lin: &self.lin,
+                w: &self.it.w,
+                bounds: &self.bounds,
+                at: &self.qp_buffers,
+                first: &self.qp_solution,
+                buffers: &mut self.correction_buffers,
+                solution: &mut self.correction_solution,
+                deadline,
+                qp_iterations: 0,
+            };
+            let search = self
+                .globalizer
+                .search(&step, &mut self.trial, &mut corrector, deadline);
+            qp_iterations += corrector.qp_iterations;
+            let (alpha, taken) = match search {
+                LineSearch::Accepted(alpha) => (alpha, &self.qp_solution),
+                LineSearch::Corrected => (1.0, &self.correction_solution),
                 LineSearch::Failed | LineSearch::TimedOut => {
                     timing.globalization += t.elapsed();
                     break if search == LineSearch::Failed {
@@ -106,7 +124,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
                     };
                 }
             };
-            self.it.take_step(alpha, &self.qp_solution);
+            self.it.take_step(alpha, taken);
             // The QP keeps the bounds and x_0 = x̂ only to its tolerance; restore them.
             self.bounds.clamp(&mut self.it.w);
             self.it.w[d.x(0)].copy_from_slice(&self.x0);

@@ -8,6 +8,7 @@ use crate::model::Model;
 use crate::ocp::Ocp;
 use crate::qp::QpSolution;
 
+use super::correction::Corrector;
 use super::evaluation::Linearization;
 use super::filter::{Filter, Point, Verdict};
 use super::iterate::{Bounds, Iterate};
@@ -60,11 +61,13 @@ impl Globalizer {
         self.first = true;
     }
 
-    /// The step length to take along `step.qp.step`, by `step.settings.globalization`.
+    /// The step length to take along `step.qp.step`, by `step.settings.globalization`;
+    /// `corrector` computes the second-order correction where the rule asks for one.
     pub fn search<M: Model>(
         &mut self,
         step: &Step<'_, M>,
         trial: &mut Trial,
+        corrector: &mut impl Corrector,
         deadline: Option<Instant>,
     ) -> LineSearch {
         let first = core::mem::replace(&mut self.first, false);
@@ -82,15 +85,19 @@ impl Globalizer {
                 trial,
                 deadline,
             ),
-            Globalization::Filter => self.filter_search(step, trial, deadline, first),
+            Globalization::Filter => self.filter_search(step, trial, corrector, deadline, first),
         }
     }
 
-    /// Backtracking with the filter's acceptance test (see [`super::filter`]).
+    /// Backtracking with the filter's acceptance test (see [`super::filter`]); when the
+    /// full step is rejected without reducing `θ`, the second-order correction is judged
+    /// first (Wächter & Biegler 2006, §2.4, with one correction: `p_max = 1`), against the
+    /// same reference point and with the first step's slope, as there.
     fn filter_search<M: Model>(
         &mut self,
         step: &Step<'_, M>,
         trial: &mut Trial,
+        corrector: &mut impl Corrector,
         deadline: Option<Instant>,
         first: bool,
     ) -> LineSearch {
@@ -162,6 +169,14 @@ impl Globalizer {
                     }
                     Verdict::Reject => {}
                 }
+                if alpha == 1.0 && theta_t >= theta && settings.second_order_correction {
+                    if let Some(verdict) = self.corrected(step, &at, trial, corrector) {
+                        if verdict == Verdict::AcceptH {
+                            self.filter.augment(&at);
+                        }
+                        return LineSearch::Corrected;
+                    }
+                }
             }
             alpha *= settings.backtrack;
             if alpha < settings.min_step {
@@ -171,6 +186,48 @@ impl Globalizer {
                 return LineSearch::TimedOut;
             }
         }
+    }
+}
+
+impl Globalizer {
+    /// The verdict on the second-order correction of the rejected full step in `trial`
+    /// (`None`: no correction, or rejected); `trial` is overwritten.
+    fn corrected<M: Model>(
+        &self,
+        step: &Step<'_, M>,
+        at: &Point,
+        trial: &mut Trial,
+        corrector: &mut impl Corrector,
+    ) -> Option<Verdict> {
+        let Step {
+            ocp,
+            settings,
+            it,
+            bounds,
+            x0,
+            ..
+        } = *step;
+        let d = ocp.dims();
+        let soc = corrector.correct(&trial.w, &trial.values)?;
+        clamped_trial(&d, it, soc, bounds, x0, 1.0, &mut trial.w);
+        if !trial.values.evaluate(ocp, &trial.w) {
+            return None;
+        }
+        let (theta_c, _) = violation(&d, &trial.w, Some(x0), &trial.values, bounds);
+        let phi_c = trial.values.objective();
+        let phi_slack = 1e3 * f64::EPSILON * (1.0 + at.phi.abs()) + soc.gap;
+        let theta_slack = 1e3 * f64::EPSILON * (1.0 + at.theta);
+        let verdict = at_verdict(
+            &self.filter,
+            at,
+            1.0,
+            theta_c,
+            phi_c,
+            settings,
+            phi_slack,
+            theta_slack,
+        );
+        (verdict != Verdict::Reject).then_some(verdict)
     }
 }
 

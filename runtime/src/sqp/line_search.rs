@@ -30,6 +30,9 @@ use super::settings::SqpSettings;
 pub enum LineSearch {
     /// Step length accepted.
     Accepted(f64),
+    /// The full step of the second-order correction's QP accepted (take its solution
+    /// with `α = 1` instead of the first QP's; see [`super::correction`]).
+    Corrected,
     /// Every step down to `min_step` was rejected.
     Failed,
     /// The deadline passed.

@@ -40,6 +40,7 @@
 use crate::prelude::*;
 
 mod convexify;
+mod correction;
 mod evaluation;
 mod filter;
 mod full;
@@ -308,6 +309,9 @@ pub struct Sqp<M: Model, Q: QpSolver = DefaultQp> {
     qp: Q,
     qp_solution: QpSolution,
     qp_buffers: QpBuffers,
+    /// The second-order correction's QP (see [`correction`]).
+    correction_solution: QpSolution,
+    correction_buffers: QpBuffers,
     stage_convexifier: BlockConvexifier,
     terminal_convexifier: BlockConvexifier,
     reduced_hessian: ReducedHessian,
@@ -482,6 +486,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             dims: d,
             qp,
             qp_solution: QpSolution::new(&d),
+            correction_solution: QpSolution::new(&d),
+            correction_buffers: qp_buffers.clone(),
             qp_buffers,
             stage_convexifier,
             terminal_convexifier,

@@ -161,6 +161,13 @@ pub struct SqpSettings {
     /// fewer or equal iterations elsewhere except the CSTR (6 against 5); numbers in
     /// `benches/RESULTS.md`.
     pub globalization: Globalization,
+    /// With [`Globalization::Filter`]: when the full step is rejected and does not reduce
+    /// the constraint violation, try once the second-order correction (one more QP with
+    /// the constraint values taken at the rejected trial point, Wächter & Biegler 2006,
+    /// §2.4) before backtracking — the remedy for the Maratos effect, which otherwise
+    /// turns Newton's quadratic convergence into a crawl near constrained solutions.
+    /// Costs one QP solve, only on such rejections.
+    pub second_order_correction: bool,
     /// Armijo sufficient-decrease constant `η ∈ (0, ½)`.
     pub armijo: f64,
     /// Backtracking factor `β ∈ (0, 1)`: the step shrinks to `β·α` on rejection.
@@ -189,6 +196,7 @@ impl Default for SqpSettings {
             reduced_hessian_test: true,
             damping: 0.0,
             globalization: Globalization::Filter,
+            second_order_correction: true,
             armijo: 1e-4,
             backtrack: 0.5,
             min_step: 1e-6,

@@ -5,6 +5,7 @@
 mod allocations;
 #[cfg(feature = "clarabel")]
 mod closed_loop;
+mod maratos;
 #[cfg(feature = "clarabel")]
 mod nonlinear;
 #[cfg(feature = "clarabel")]
