@@ -1,7 +1,9 @@
-//! Our side of the CasADi + IPOPT comparison (`benches/peer/run.sh`): re-solves every
-//! recorded thesis loop (`benches/support`) and writes, per scenario, the OCP (dimensions,
-//! sampling time, bounds per stage, parameters per step and stage, tolerances), the
-//! recorded states, and our objective, iterations, status and solve time per state as JSON.
+//! Our side of the side-by-side comparisons with CasADi + IPOPT (`benches/peer/run.sh`) and
+//! acados (`benches/peer/run_acados.sh`): re-solves every recorded thesis loop and every
+//! zoo loop (`benches/support`) and writes, per scenario, the OCP (dimensions, sampling
+//! time, bounds per stage, parameters per step and stage, tolerances), the recorded states,
+//! and our objective, iterations, status and solve time per state as JSON, for the full SQP
+//! and for the real-time iteration.
 //!
 //! ```sh
 //! cargo run --release --example peer_export -- OUT.json [FILTER...]
@@ -10,6 +12,9 @@
 //! Each loop is re-solved `REPEATS` times in order (solve `n` warm-started from solve
 //! `n − 1`, solve 0 cold, as in the loop) with the backend that recorded it; the time of a
 //! solve is its median over the repetitions, by wall clock and by the thread's CPU clock.
+//! The real-time iteration (preparation + feedback, `SqpMode::RealTimeIteration`) is timed
+//! the same way at the same states (`ours.rti_*`), and the cold start from the first state
+//! is repeated with the cost-only (Gauss–Newton) Hessian (`ours.cold_cost_only_*`).
 //! Non-finite bounds are written as `null`.
 #![warn(missing_docs)]
 
@@ -19,7 +24,9 @@ mod support;
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use nmpc::{ClarabelQp, Model, QpSolver, RiccatiQp, SqpMode};
+use nmpc::{ClarabelQp, HessianApproximation, Model, QpSolver, RiccatiQp, SqpMode};
+use nmpc::{Sqp, SqpSettings};
+use nmpc_models::zoo::{self, chain};
 use support::{thread_cpu_time, Replay};
 
 /// Repetitions of each loop for the timing.
@@ -61,7 +68,7 @@ fn export<M: Model + Clone, Q: QpSolver>(
     backend: &str,
     qp: Q::Settings,
 ) -> String {
-    let mut sqp = r.solver::<Q>(qp, SqpMode::Full);
+    let mut sqp = r.solver::<Q>(qp.clone(), SqpMode::Full);
     let len = r.len();
     let mut wall = vec![Vec::new(); len];
     let mut cpu = vec![Vec::new(); len];
@@ -85,6 +92,39 @@ fn export<M: Model + Clone, Q: QpSolver>(
     }
     let wall: Vec<f64> = wall.iter_mut().map(|v| median(v)).collect();
     let cpu: Vec<f64> = cpu.iter_mut().map(|v| median(v)).collect();
+
+    // The real-time iteration at the same states: preparation (shift, linearise, load the
+    // QP) and feedback, both timed; solve 0 after a reset, as in the loop.
+    let mut rti = r.solver::<Q>(qp.clone(), SqpMode::RealTimeIteration);
+    let mut rti_cpu = vec![Vec::new(); len];
+    let mut rti_wall = vec![Vec::new(); len];
+    let mut rti_objective = vec![0.0; len];
+    for _ in 0..REPEATS {
+        for n in 0..len {
+            let (t, c) = (Instant::now(), thread_cpu_time());
+            let sol = r.rti(&mut rti, n);
+            rti_cpu[n].push((thread_cpu_time() - c).as_secs_f64() * 1e6);
+            rti_wall[n].push(t.elapsed().as_secs_f64() * 1e6);
+            rti_objective[n] = sol.objective;
+        }
+    }
+    let rti_wall: Vec<f64> = rti_wall.iter_mut().map(|v| median(v)).collect();
+    let rti_cpu: Vec<f64> = rti_cpu.iter_mut().map(|v| median(v)).collect();
+
+    // The cold start from the first state with the cost-only Hessian.
+    let mut gn = Sqp::<M, Q>::with_qp_settings(
+        r.ocp_at(0),
+        SqpSettings {
+            hessian: HessianApproximation::CostOnly,
+            ..r.settings.clone()
+        },
+        qp,
+    )
+    .expect("solver set-up");
+    let (gn_iterations, gn_objective, gn_status) = {
+        let sol = gn.solve(&r.states[0]).expect("recorded state");
+        (sol.iterations, sol.objective, format!("{:?}", sol.status))
+    };
 
     let ocp = &r.ocp;
     let d = ocp.dims();
@@ -151,19 +191,26 @@ fn export<M: Model + Clone, Q: QpSolver>(
     let _ = write!(
         out,
         "\"states\":{},\"ours\":{{\"objective\":{},\"iterations\":[{}],\"status\":[{}],\
-         \"wall_us\":{},\"cpu_us\":{}}}}}",
+         \"wall_us\":{},\"cpu_us\":{},\"rti_objective\":{},\"rti_wall_us\":{},\
+         \"rti_cpu_us\":{},\"cold_cost_only_iterations\":{gn_iterations},\
+         \"cold_cost_only_objective\":{},\"cold_cost_only_status\":\"{gn_status}\"}}}}",
         matrix(r.states.iter().map(Vec::as_slice)),
         array(&objective),
         iterations.join(","),
         statuses.join(","),
         array(&wall),
         array(&cpu),
+        array(&rti_objective),
+        array(&rti_wall),
+        array(&rti_cpu),
+        num(gn_objective),
     );
     eprintln!(
-        "{}: {} solves, median CPU {:.1} µs",
+        "{}: {} solves, median CPU {:.1} µs (RTI {:.1} µs)",
         r.name,
         len,
-        median(&mut cpu.clone())
+        median(&mut cpu.clone()),
+        median(&mut rti_cpu.clone())
     );
     out
 }
@@ -180,6 +227,8 @@ fn scenario<M: Model + Clone>(
         return None;
     }
     let r = make();
+    let model = model.replace("{nx}", &r.ocp.dims().nx.to_string());
+    let model = model.as_str();
     Some(match r.recorded_with {
         "riccati" => {
             let qp = r.riccati.clone().expect("riccati settings");
@@ -244,8 +293,41 @@ fn main() {
             "lagrangian",
             support::arm_lagrangian_n20,
         ),
+        scenario(f, "cart_pole_n40", "cart_pole", || {
+            support::zoo(zoo::cart_pole::problem().expect("zoo set-up"))
+        }),
+        scenario(f, "cstr_n15", "cstr", || {
+            support::zoo(zoo::cstr::problem().expect("zoo set-up"))
+        }),
+        scenario(f, "unicycle_obstacles_n40", "unicycle", || {
+            support::zoo(zoo::unicycle::problem().expect("zoo set-up"))
+        }),
+        scenario(f, "quadrotor_n30", "quadrotor", || {
+            support::zoo(zoo::quadrotor::problem().expect("zoo set-up"))
+        }),
     ];
-    let items: Vec<String> = all.into_iter().flatten().collect();
+    let mut items: Vec<String> = all.into_iter().flatten().collect();
+    // The chains of 3 … 8 masses (nx = 9 … 39), without and with the wall; the model name
+    // carries nx (`chain_nx9`, …).
+    for wall in [chain::Wall::None, chain::WALL] {
+        let name = |m: usize| match wall {
+            chain::Wall::None => format!("chain{m}_n40"),
+            chain::Wall::At(_) => format!("chain{m}_wall_n40"),
+        };
+        macro_rules! chain {
+            ($model:expr, $m:expr) => {
+                items.extend(scenario(f, &name($m), "chain_nx{nx}", || {
+                    support::zoo(chain::problem($model, $m, wall).expect("zoo set-up"))
+                }))
+            };
+        }
+        chain!(chain::chain3::Model, 3);
+        chain!(chain::chain4::Model, 4);
+        chain!(chain::chain5::Model, 5);
+        chain!(chain::chain6::Model, 6);
+        chain!(chain::chain7::Model, 7);
+        chain!(chain::chain8::Model, 8);
+    }
     let json = format!("{{\"scenarios\":[{}]}}\n", items.join(",\n"));
     if let Err(e) = std::fs::write(&path, json) {
         eprintln!("cannot write {path}: {e}");

@@ -518,6 +518,31 @@ pub fn arm_lagrangian_n20() -> Replay<lagrangian::Model> {
     })
 }
 
+/// A problem of the zoo (`nmpc_models::zoo`) as a recorded loop: its closed loop of
+/// `p.loop_steps` steps at nmpc's default settings (Riccati backend, every solve after the
+/// first warm-started by [`nmpc::WarmStart::ShiftPropagate`]), as `nmpc_models::zoo::cases`
+/// runs it.
+pub fn zoo<M: Model + Clone>(p: nmpc_models::zoo::Problem<M>) -> Replay<M> {
+    let settings = SqpSettings::default();
+    let record = p
+        .closed_loop(settings.clone(), p.loop_steps)
+        .unwrap_or_else(|e| panic!("{}: the closed loop did not run: {}", p.name, e.0));
+    let states: Vec<Vec<f64>> = (0..record.steps()).map(|n| record.x(n).to_vec()).collect();
+    Replay {
+        name: p.name.into(),
+        description: format!("zoo {}, N = {}, x0 = {:?}", p.name, p.ocp.horizon(), p.x0),
+        ocp: p.ocp,
+        settings,
+        riccati: Some(RiccatiSettings::default()),
+        clarabel: Some(ClarabelSettings::default()),
+        recorded_with: "riccati",
+        states,
+        params: Vec::new(),
+        objectives: record.value_function.clone(),
+        iterations: record.iterations.clone(),
+    }
+}
+
 /// The clock the benchmarks read: wall time, or this thread's CPU time with
 /// `NMPC_BENCH_CLOCK=cpu` (the more faithful measure on a machine shared with other jobs).
 #[derive(Clone, Copy)]
