@@ -2,7 +2,7 @@
 """The CasADi + IPOPT side of the side-by-side benchmark (issue 7).
 
 Reads the JSON written by `cargo run --release --example peer_export` (the recorded thesis
-closed loops: OCP dimensions, bounds per stage, parameters per step and stage, the states
+and zoo closed loops: OCP dimensions, bounds per stage, parameters per step and stage, the states
 x(n), and nmpc's objective, iterations and solve time per state), solves the SAME OCP from
 every recorded state with IPOPT, warm-started from its own previous solution, and prints a
 table per scenario: objective agreement, iterations, median solve time of each, ratio.
@@ -11,13 +11,15 @@ table per scenario: objective agreement, iterations, median solve time of each, 
 
 The OCP (as in nmpc: `runtime/src/model.rs`, `runtime/src/ocp.rs`):
 
-    min  sum_{k=0}^{N-1} l(x_k, u_k, p_k)
+    min  sum_{k=0}^{N-1} l(x_k, u_k, p_k) + l_T(x_N, p_N)
     s.t. x_0 = x_hat,  x_{k+1} = f(x_k, u_k, p_k),
          state bounds on x_1..x_N, control bounds on u_0..u_{N-1},
          path bounds on g(x_k, u_k, p_k), k = 0..N-1, terminal bounds on g_T(x_N, p_N),
 
-with the model equations of `models/src/*/*_model.rs` written again below with CasADi SX
-expressions (the constants are copied from those files). Where nmpc's model is written in
+with the model equations of `models/src/*/*_model.rs` and `models/src/zoo/*_model.rs`
+written again below with CasADi SX expressions (the constants are copied from those files;
+the thesis models have no terminal cost l_T). acados_peer.py imports these model classes
+(`model_for`, `terminal_cost`), so both peers solve the same expressions. Where nmpc's model is written in
 a form CasADi cannot evaluate, an equivalent smooth form is used:
 
 * holonomic robot and augmented path-following model: the literal exact discretisation
@@ -29,7 +31,8 @@ a form CasADi cannot evaluate, an equivalent smooth form is used:
   algorithm in nmpc's model; here through the closed-form inverse dynamics
   M(q) qdd + C(q, qd) qd + G(q) of the Lagrangian model file, the same function (the
   chapter 6 tests find 3.6e-14 Nm between the two over 1e5 samples).
-* continuous models (chapter 4): one classical RK4 step per interval for the dynamics and
+* continuous models (chapter 4 and the zoo): one classical RK4 step per interval (two for
+  the CSTR) for the dynamics and
   the running cost as a quadrature state, exactly nmpc's `#[dynamics(continuous,
   rk4_steps = 1)]` discretisation.
 
@@ -438,6 +441,213 @@ class Lagrangian(Arm):
         return ca.SX(0, 1)
 
 
+# ----------------------------------------------------------------------------------------
+# The problem zoo (models/src/zoo/*_model.rs, constants copied from those files): all
+# continuous, discretised by nmpc's RK4 step(s) with the running cost as a quadrature
+# state, plus a terminal cost `lt(x_N, p_N)`.
+
+
+class Continuous:
+    """A continuous model: `fc`, `lc` and `RK4_STEPS` give f and l as nmpc discretises them."""
+
+    continuous = True
+    RK4_STEPS = 1
+
+    def f(self, x, u, p, dt):
+        return rk4_with_cost(self.fc, self.lc, x, u, p, dt, self.RK4_STEPS)[0]
+
+    def l(self, x, u, p, dt):
+        return rk4_with_cost(self.fc, self.lc, x, u, p, dt, self.RK4_STEPS)[1]
+
+    def g(self, x, u, p, dt):
+        return ca.SX(0, 1)
+
+    def g_terminal(self, x, p):
+        return ca.SX(0, 1)
+
+
+class CartPole(Continuous):
+    """models/src/zoo/cart_pole_model.rs: x = (p, theta, v, omega), theta = 0 hanging, u = F."""
+
+    CART_MASS, POLE_MASS, LENGTH, GRAVITY = 1.0, 0.1, 0.8, 9.81
+    UPRIGHT = math.pi
+    Q = [1e3, 1e3, 1e-2, 1e-2]
+    R = 1e-2
+
+    def fc(self, x, u, p):
+        mc, mp, l, g = self.CART_MASS, self.POLE_MASS, self.LENGTH, self.GRAVITY
+        s, c = ca.sin(x[1]), ca.cos(x[1])
+        w2 = x[3] * x[3]
+        delta = mc + mp * s * s
+        acc = (u[0] + mp * s * (l * w2 + g * c)) / delta
+        alpha = (-u[0] * c - mp * l * w2 * c * s - (mc + mp) * g * s) / (l * delta)
+        return ca.vertcat(x[2], x[3], acc, alpha)
+
+    def deviation(self, x):
+        e = [x[0], x[1] - self.UPRIGHT, x[2], x[3]]
+        return sum(self.Q[i] * e[i] * e[i] for i in range(4))
+
+    def lc(self, x, u, p):
+        return self.deviation(x) + self.R * u[0] * u[0]
+
+    def lt(self, x, p):
+        return self.deviation(x)
+
+
+class Cstr(Continuous):
+    """models/src/zoo/cstr_model.rs (Chen & Allgoewer 1998): x = (C_A, T), u = T_c, minutes."""
+
+    RK4_STEPS = 2
+    DILUTION = 100.0 / 100.0
+    FEED_CONCENTRATION, FEED_TEMPERATURE = 1.0, 350.0
+    K0, ACTIVATION = 7.2e10, 8750.0
+    HEATING = 5e4 / (1000.0 * 0.239)
+    COOLING = 5e4 / (100.0 * 1000.0 * 0.239)
+    STEADY_STATE = [0.5, 350.0, 300.0]
+
+    def fc(self, x, u, p):
+        rate = self.K0 * ca.exp(-self.ACTIVATION / x[1]) * x[0]
+        return ca.vertcat(
+            self.DILUTION * (self.FEED_CONCENTRATION - x[0]) - rate,
+            self.DILUTION * (self.FEED_TEMPERATURE - x[1]) + self.HEATING * rate + self.COOLING * (u[0] - x[1]),
+        )
+
+    def state_cost(self, x):
+        c = (x[0] - self.STEADY_STATE[0]) / 0.5
+        t = (x[1] - self.STEADY_STATE[1]) / 10.0
+        return c * c + t * t
+
+    def lc(self, x, u, p):
+        v = (u[0] - self.STEADY_STATE[2]) / 10.0
+        return self.state_cost(x) + 0.1 * v * v
+
+    def lt(self, x, p):
+        return 10.0 * self.state_cost(x)
+
+
+class Unicycle(Continuous):
+    """models/src/zoo/unicycle_model.rs: x = (px, py, theta), u = (v, omega), p = goal."""
+
+    OBSTACLES = [[1.5, 0.1, 0.5], [3.0, -0.4, 0.4], [2.5, 0.9, 0.3]]
+
+    def fc(self, x, u, p):
+        return ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1])
+
+    def lc(self, x, u, p):
+        return (
+            (x[0] - p[0]) ** 2 + (x[1] - p[1]) ** 2 + 0.1 * x[2] * x[2] + 0.1 * (u[0] * u[0] + u[1] * u[1])
+        )
+
+    def lt(self, x, p):
+        return 10.0 * ((x[0] - p[0]) ** 2 + (x[1] - p[1]) ** 2)
+
+    def clearance(self, x):
+        return ca.vertcat(*[(x[0] - cx) ** 2 + (x[1] - cy) ** 2 - r * r for cx, cy, r in self.OBSTACLES])
+
+    def g(self, x, u, p, dt):
+        return self.clearance(x)
+
+    def g_terminal(self, x, p):
+        return self.clearance(x)
+
+
+class Quadrotor(Continuous):
+    """models/src/zoo/quadrotor_model.rs (Luukkonen 2011): x = (xi, eta, xi_dot, omega), u = thrusts."""
+
+    MASS, ARM = 0.468, 0.225
+    YAW_RATIO = 1.140e-7 / 2.980e-6
+    IXX, IZZ = 4.856e-3, 8.801e-3
+    GRAVITY = 9.81
+    HOVER_THRUST = MASS * GRAVITY / 4.0
+
+    def fc(self, x, u, p):
+        sphi, cphi = ca.sin(x[3]), ca.cos(x[3])
+        sth, cth = ca.sin(x[4]), ca.cos(x[4])
+        spsi, cpsi = ca.sin(x[5]), ca.cos(x[5])
+        pr, q, r = x[9], x[10], x[11]
+        a = (u[0] + u[1] + u[2] + u[3]) / self.MASS
+        tau_phi = self.ARM * (u[3] - u[1])
+        tau_theta = self.ARM * (u[2] - u[0])
+        tau_psi = self.YAW_RATIO * (u[0] - u[1] + u[2] - u[3])
+        ixx, izz = self.IXX, self.IZZ
+        return ca.vertcat(
+            x[6],
+            x[7],
+            x[8],
+            pr + sphi * sth / cth * q + cphi * sth / cth * r,
+            cphi * q - sphi * r,
+            (sphi * q + cphi * r) / cth,
+            a * (cpsi * sth * cphi + spsi * sphi),
+            a * (spsi * sth * cphi - cpsi * sphi),
+            a * cth * cphi - self.GRAVITY,
+            (tau_phi - (izz - ixx) * q * r) / ixx,
+            (tau_theta - (ixx - izz) * pr * r) / ixx,
+            tau_psi / izz,
+        )
+
+    def state_cost(self, x, p):
+        s = 0
+        for i in range(3):
+            s += 10.0 * (x[i] - p[i]) ** 2
+            s += x[3 + i] ** 2 + x[6 + i] ** 2 + 0.1 * x[9 + i] ** 2
+        return s
+
+    def lc(self, x, u, p):
+        return self.state_cost(x, p) + sum((u[i] - self.HOVER_THRUST) ** 2 for i in range(4))
+
+    def lt(self, x, p):
+        return 10.0 * self.state_cost(x, p)
+
+
+class Chain(Continuous):
+    """models/src/zoo/chain_model.rs: `masses` masses, the first fixed at the origin, the last
+    one's velocity the control; x = (p_1..p_{M-2}, p_{M-1}, v_1..v_{M-2}), p = reference state."""
+
+    MASS, STIFFNESS, REST_LENGTH, GRAVITY = 0.033, 1.0, 0.033, 9.81
+    Q_POSITION, Q_VELOCITY, R = 1.0, 1.0, 0.01
+
+    def __init__(self, masses):
+        self.masses = masses
+        self.free = masses - 2
+        self.nx = 6 * self.free + 3
+
+    def position(self, x, i, c):
+        return 0 if i == 0 else x[3 * (i - 1) + c]
+
+    def fc(self, x, u, p):
+        m, free = self.masses, self.free
+        out = [0] * self.nx
+        force = [0] * (3 * (m - 1))
+        for j in range(m - 1):
+            d = [self.position(x, j + 1, c) - self.position(x, j, c) for c in range(3)]
+            norm = ca.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            scale = self.STIFFNESS * (1.0 - self.REST_LENGTH / norm)
+            for c in range(3):
+                force[3 * j + c] = scale * d[c]
+        for i in range(free):
+            for c in range(3):
+                out[3 * i + c] = x[3 * (free + 1) + 3 * i + c]
+                out[3 * (free + 1) + 3 * i + c] = (force[3 * (i + 1) + c] - force[3 * i + c]) / self.MASS
+            out[3 * (free + 1) + 3 * i + 2] -= self.GRAVITY
+        for c in range(3):
+            out[3 * free + c] = u[c]
+        return ca.vertcat(*out)
+
+    def state_cost(self, x, p):
+        s = 0
+        for i in range(self.nx):
+            w = self.Q_POSITION if i < 3 * (self.free + 1) else self.Q_VELOCITY
+            s += w * (x[i] - p[i]) ** 2
+        return s
+
+    def lc(self, x, u, p):
+        return self.state_cost(x, p) + sum(self.R * u[c] * u[c] for c in range(3))
+
+    def lt(self, x, p):
+        return self.state_cost(x, p)
+
+
+
 MODELS = {
     "holonomic": Holonomic,
     "double_integrator": DoubleIntegrator,
@@ -445,7 +655,25 @@ MODELS = {
     "augmented": Augmented,
     "newton_euler": NewtonEuler,
     "lagrangian": Lagrangian,
+    "cart_pole": CartPole,
+    "cstr": Cstr,
+    "unicycle": Unicycle,
+    "quadrotor": Quadrotor,
 }
+
+
+def model_for(name):
+    """The model class instance of a scenario's `model` field (`chain_nxNN` for the chains)."""
+    if name.startswith("chain_nx"):
+        nx = int(name[len("chain_nx") :])
+        return Chain((nx - 3) // 6 + 2)
+    return MODELS[name]()
+
+
+def terminal_cost(model, x, p):
+    """The model's terminal cost (zero for the thesis models, which have none)."""
+    lt = getattr(model, "lt", None)
+    return lt(x, p) if lt is not None else 0
 
 
 # ----------------------------------------------------------------------------------------
@@ -466,7 +694,7 @@ class Ocp:
 
     def __init__(self, sc, opts):
         self.sc = sc
-        model = MODELS[sc["model"]]()
+        model = model_for(sc["model"])
         nx, nu, np_, n = sc["nx"], sc["nu"], sc["np"], sc["horizon"]
         self.nx, self.nu, self.np, self.n = nx, nu, np_, n
         dt = sc["dt"] or 0.0
@@ -496,6 +724,7 @@ class Ocp:
                 lbg += [lo[i] for i in rows]
                 ubg += [hi[i] for i in rows]
             self.g_blocks.append(("path", k, rows))
+        J += terminal_cost(model, xs[n], ps[n])
         lo, hi = lower(sc["terminal_lower"]), upper(sc["terminal_upper"])
         rows = [i for i in range(sc["ngt"]) if math.isfinite(lo[i]) or math.isfinite(hi[i])]
         if rows:
