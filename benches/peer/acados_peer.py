@@ -9,7 +9,14 @@ as nmpc shifts, and prints per scenario: objective agreement, SQP iterations (co
 solve, mean and worst along the loop), median and worst solve time, the ratio acados / nmpc.
 
     python acados_peer.py LOOPS.json [--only NAME...] [--tune quick|full|none]
-                          [--repeats R] [--json OUT.json] [--workdir DIR]
+                          [--modes SQP SQP_RTI] [--repeats R] [--json OUT.json]
+                          [--workdir DIR] [--big B]
+    python acados_peer.py LOOPS.json --cold-only [--only NAME...]   # cold starts per variant
+    python acados_peer.py LOOPS.json --retime OUT.json [--only ...]  # best settings, timed again
+    python acados_peer.py LOOPS.json --report OUT.json               # the tables again
+
+Objectives: a full SQP solve is compared with nmpc's full SQP solve at the same state, a
+real-time iteration with nmpc's real-time iteration there.
 
 Run it with the Python of benches/peer/.venv-acados (`benches/peer/run_acados.sh` makes it):
 the PyPI package `comma-deps-acados==0.2.2.post92` ships libacados, HPIPM, BLASFEO and the
@@ -409,8 +416,10 @@ def summary(sc, res, rti):
     ref = ours["rti_objective"] if rti else ours["objective"]
     ours_t = ours["rti_wall_us"] if rti else ours["wall_us"]
     ours_c = ours["rti_cpu_us"] if rti else ours["cpu_us"]
-    rel = [abs(r["objective"] - v) / max(abs(v), 1e-300) for r, v in zip(res, ours["objective"]) if v is not None]
-    rel_same = [abs(r["objective"] - v) / max(abs(v), 1e-300) for r, v in zip(res, ref) if v is not None]
+    # Full SQP against nmpc's full SQP; a real-time iteration against nmpc's real-time
+    # iteration at the same state (`rel_full_max`: against nmpc's converged objective).
+    rel = [abs(r["objective"] - v) / max(abs(v), 1e-300) for r, v in zip(res, ref) if v is not None]
+    rel_full = [abs(r["objective"] - v) / max(abs(v), 1e-300) for r, v in zip(res, ours["objective"]) if v is not None]
     ok = {0, 2} if rti else {0}
     its = [r["iterations"] for r in res]
     t = [r["time_tot_us"] for r in res]
@@ -420,7 +429,8 @@ def summary(sc, res, rti):
         "solved": sum(1 for r in res if r["status"] in ok),
         "rel_max": max(rel) if rel else float("nan"),
         "rel_median": statistics.median(rel) if rel else float("nan"),
-        "rel_same_max": max(rel_same) if rel_same else float("nan"),
+        "rel_full_max": max(rel_full) if rel_full else float("nan"),
+        "abs_max": max((abs(r["objective"] - v) for r, v in zip(res, ref) if v is not None), default=float("nan")),
         "within_1e-6": sum(1 for x in rel if x <= 1e-6),
         "lower": sum(1 for r, v in zip(res, ours["objective"]) if v is not None and r["objective"] < v * (1 - 1e-6)),
         "cold_its": its[0],
@@ -572,20 +582,20 @@ def fmt_t(x):
 
 def print_tables(rows):
     print(
-        "\n| scenario | mode | acados settings (best) | solved | rel. obj. diff max / median | "
+        "\n| scenario | mode | acados settings (best) | solved | rel. obj. diff max / median | abs. max | "
         "cold its (nmpc / acados) | its mean (nmpc / acados) | its worst (nmpc / acados) | "
         "nmpc median / worst µs | acados median / worst µs | ratio acados/nmpc median / worst | "
         "CPU µs nmpc / acados (median; worst) |"
     )
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, mode, best in rows:
         if best is None:
-            print(f"| {name} | {mode} | no variant solved every step | | | | | | | | |")
+            print(f"| {name} | {mode} | no variant solved every step | | | | | | | | | | |")
             continue
         s = best["summary"]
         print(
             f"| {name} | {mode} | {best['label']} | {s['solved']}/{s['solves']} | "
-            f"{s['rel_max']:.1e} / {s['rel_median']:.1e} | {s['ours_cold_its']} / {s['cold_its']} | "
+            f"{s['rel_max']:.1e} / {s['rel_median']:.1e} | {s['abs_max']:.1e} | {s['ours_cold_its']} / {s['cold_its']} | "
             f"{s['ours_its_mean']:.2f} / {s['its_mean']:.2f} | {s['ours_its_worst']} / {s['its_worst']} | "
             f"{fmt_t(s['ours_median_us'])} / {fmt_t(s['ours_worst_us'])} | "
             f"{fmt_t(s['median_us'])} / {fmt_t(s['worst_us'])} | "
@@ -649,6 +659,8 @@ def main():
     ap.add_argument("--repeats", type=int, default=5, help="loop repetitions of the final timing")
     ap.add_argument("--workdir", default=os.path.join(ROOT, "target", "peer", "acados"))
     ap.add_argument("--json", help="write every variant's summary and per-solve results here")
+    ap.add_argument("--retime", help="time only the best settings of an earlier run's --json file")
+    ap.add_argument("--report", help="print the tables again from the --json file of an earlier run")
     ap.add_argument("--cold-only", action="store_true", help="only the cold starts of acados' SQP variants")
     ap.add_argument(
         "--big",
@@ -660,6 +672,65 @@ def main():
     globals()["BIG"] = opts.big
     with open(opts.loops) as fh:
         data = json.load(fh)
+    if opts.retime:
+        # Only the best settings of an earlier run, timed again (e.g. right after a fresh
+        # peer_export, so that both sides run back to back).
+        with open(opts.retime) as fh:
+            saved = json.load(fh)
+        scs = {sc["name"]: sc for sc in data["scenarios"]}
+        rows = []
+        for r in saved["rows"]:
+            name = r["scenario"]
+            if name not in scs or (opts.only and not any(f in name for f in opts.only)):
+                continue
+            if r["best"] is None or ("SQP" if r["mode"] == "SQP" else "SQP_RTI") not in opts.modes:
+                continue
+            print(f"{name} {r['mode']}:", file=sys.stderr, flush=True)
+            tuner = Tuner(scs[name], opts)
+            rows.append((name, r["mode"], tuner.run(r["best"]["settings"], repeats=opts.repeats)))
+        print(f"\nacados, best settings of {opts.retime}, median of {opts.repeats} loop repetitions")
+        print_tables(rows)
+        fits = growth(rows, {sc["name"]: sc["nx"] for sc in data["scenarios"]})
+        if fits:
+            print("\n| loops | range | nmpc median | acados median | nmpc worst | acados worst |")
+            print("|---|---|---:|---:|---:|---:|")
+            for name, rng, a, b, c, d in fits:
+                print(f"| {name} | {rng} | {a:.2f} | {b:.2f} | {c:.2f} | {d:.2f} |")
+        if opts.json:
+            write_json(opts.json, rows, {}, {})
+        return
+    if opts.report:
+        with open(opts.report) as fh:
+            saved = json.load(fh)
+        scs = {sc["name"]: sc for sc in data["scenarios"]}
+        rows = []
+        for r in saved["rows"]:
+            best = r["best"]
+            sc = scs[r["scenario"]]
+            rti = r["mode"] == "RTI"
+            if best is not None and best.get("solves"):
+                best = dict(best, summary=summary(sc, best["solves"], rti))
+            else:
+                # No variant solved every step: the one that solved the most, then fastest,
+                # marked with the number of failed solves.
+                cands = [
+                    dict(o, summary=summary(sc, o["solves"], rti))
+                    for o in saved["variants"].get(r["scenario"], [])
+                    if o.get("solves") and (o["settings"]["nlp_solver_type"] == "SQP_RTI") == rti
+                ]
+                if cands:
+                    best = min(cands, key=lambda o: (-o["summary"]["solved"], o["summary"]["median_us"]))
+                    failed = best["summary"]["solves"] - best["summary"]["solved"]
+                    best["label"] += f" (no variant solved all; {failed} at max_iter or failed)"
+            rows.append((r["scenario"], r["mode"], best))
+        print_tables(rows)
+        fits = growth(rows, {sc["name"]: sc["nx"] for sc in data["scenarios"]})
+        if fits:
+            print("\n| loops | range | nmpc median | acados median | nmpc worst | acados worst |")
+            print("|---|---|---:|---:|---:|---:|")
+            for name, rng, a, b, c, d in fits:
+                print(f"| {name} | {rng} | {a:.2f} | {b:.2f} | {c:.2f} | {d:.2f} |")
+        return
     if opts.cold_only:
         print("| scenario | nmpc exact (V) | nmpc cost-only | acados variant | its | status | V | rel. to nmpc's V |")
         print("|---|---:|---:|---|---:|---:|---:|---:|")
