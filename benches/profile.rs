@@ -12,7 +12,8 @@
 //! `tol_gap` and `tol_feas` to `T` (to measure what the QP tolerance costs in iterations),
 //! `--warm-floor F` its `warm_start_floor` (the floor of a warm start's slacks and
 //! multipliers), `--globalization merit|filter|full` the loop's step acceptance, `--no-soc`
-//! turns the filter's second-order correction off.
+//! turns the filter's second-order correction off, `--regularization mirror|clip` sets the
+//! convexification.
 //!
 //! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
 //! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).
@@ -60,6 +61,8 @@ struct Options<'a> {
     globalization: Option<nmpc::Globalization>,
     /// Turns the second-order correction off.
     no_soc: bool,
+    /// Overrides the loop's regularisation.
+    regularization: Option<nmpc::Regularization>,
 }
 
 /// The positive, finite value following option `name`.
@@ -86,12 +89,20 @@ impl<'a> Options<'a> {
             warm_floor: None,
             globalization: None,
             no_soc: false,
+            regularization: None,
         };
         let mut rest = rest.iter();
         while let Some(arg) = rest.next() {
             match arg.as_str() {
                 "rti" => options.mode = SqpMode::RealTimeIteration,
                 "--no-soc" => options.no_soc = true,
+                "--regularization" => {
+                    options.regularization = Some(match rest.next().map(String::as_str) {
+                        Some("mirror") => nmpc::Regularization::Mirror,
+                        Some("clip") => nmpc::Regularization::Clip,
+                        other => return Err(format!("--regularization {other:?}: mirror|clip")),
+                    })
+                }
                 "--riccati-tol" => options.riccati_tol = Some(positive(arg, &mut rest)?),
                 "--warm-floor" => options.warm_floor = Some(positive(arg, &mut rest)?),
                 "--globalization" => {
@@ -115,6 +126,9 @@ fn run<M: Model + Clone>(mut r: Replay<M>, options: &Options) {
     let mode = options.mode;
     if let Some(g) = options.globalization {
         r.settings.globalization = g;
+    }
+    if let Some(reg) = options.regularization {
+        r.settings.regularization = reg;
     }
     if options.no_soc {
         r.settings.second_order_correction = false;
@@ -157,7 +171,7 @@ fn main() {
     let (name, options) = match parsed {
         Ok(parsed) => parsed,
         Err(e) => {
-            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T] [--warm-floor F] [--globalization merit|filter|full] [--no-soc]");
+            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T] [--warm-floor F] [--globalization merit|filter|full] [--no-soc] [--regularization mirror|clip]");
             std::process::exit(2);
         }
     };

@@ -31,21 +31,21 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
     use HessianApproximation::*;
     use Regularization::*;
     vec![
-        ("exact merit", with(Exact, MeritLineSearch, Mirror)),
-        ("exact filter", with(Exact, Filter, Mirror)),
+        ("exact mirror merit", with(Exact, MeritLineSearch, Mirror)),
+        ("exact mirror filter", with(Exact, Filter, Mirror)),
         (
-            "exact filter no SOC",
+            "exact mirror filter no SOC",
             SqpSettings {
                 second_order_correction: false,
                 ..with(Exact, Filter, Mirror)
             },
         ),
-        ("exact full", with(Exact, FullStep, Mirror)),
+        ("exact mirror full", with(Exact, FullStep, Mirror)),
         ("exact clip merit", with(Exact, MeritLineSearch, Clip)),
-        ("exact clip filter", with(Exact, Filter, Clip)),
+        ("exact clip filter (default)", with(Exact, Filter, Clip)),
         ("exact clip full", with(Exact, FullStep, Clip)),
-        ("exact LM 1 filter", damped(1.0, Mirror)),
-        ("exact LM 10 filter", damped(10.0, Mirror)),
+        ("exact mirror LM 1 filter", damped(1.0, Mirror)),
+        ("exact mirror LM 10 filter", damped(10.0, Mirror)),
         ("exact clip LM 10 filter", damped(10.0, Clip)),
         ("GN merit", with(CostOnly, MeritLineSearch, Mirror)),
         ("GN filter", with(CostOnly, Filter, Mirror)),

@@ -30,11 +30,12 @@
 //! tol_primal = 1e-8
 //! tol_complementarity = 1e-6
 //! hessian = "exact"      # or "cost-only"
-//! regularization = "mirror"   # "clip", "none"
+//! regularization = "clip"   # "mirror", "none"
 //! min_eigenvalue = 1e-8
 //! reduced_hessian_test = true   # keep the exact Hessian where the QP is convex as it is
 //! damping = 0.0   # Levenberg–Marquardt factor, fades with the stationarity residual
-//! globalization = "merit-line-search"   # or "filter", "full-step"
+//! globalization = "filter"   # or "merit-line-search", "full-step"
+//! second_order_correction = true   # the filter's correction of rejected full steps
 //! armijo = 1e-4
 //! backtrack = 0.5
 //! min_step = 1e-6

@@ -90,7 +90,8 @@ impl Globalizer {
     }
 
     /// Backtracking with the filter's acceptance test (see [`super::filter`]); when the
-    /// full step is rejected without reducing `θ`, the second-order correction is judged
+    /// full step is rejected without reducing `θ` (and violates the constraints by more
+    /// than `tol_primal`), the second-order correction is judged
     /// first (Wächter & Biegler 2006, §2.4, with one correction: `p_max = 1`), against the
     /// same reference point and with the first step's slope, as there.
     fn filter_search<M: Model>(
@@ -169,7 +170,13 @@ impl Globalizer {
                     }
                     Verdict::Reject => {}
                 }
-                if alpha == 1.0 && theta_t >= theta && settings.second_order_correction {
+                // A trial feasible to the SQP's tolerance leaves the correction nothing to
+                // correct: its rejection is the objective's, or the QP's inexactness.
+                if alpha == 1.0
+                    && theta_t >= theta
+                    && theta_t > settings.tol_primal
+                    && settings.second_order_correction
+                {
                     if let Some(verdict) = self.corrected(step, &at, trial, corrector) {
                         if verdict == Verdict::AcceptH {
                             self.filter.augment(&at);

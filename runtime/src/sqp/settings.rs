@@ -30,7 +30,12 @@ pub enum Regularization {
     /// `λ_i ← max(|λ_i|, min_eigenvalue)`: flips negative curvature (the "mirror"
     /// modification; keeps the magnitude of curvature information).
     Mirror,
-    /// `λ_i ← max(λ_i, min_eigenvalue)`: removes negative curvature.
+    /// `λ_i ← max(λ_i, min_eigenvalue)`: removes negative curvature (the projection of
+    /// acados' `PROJECT`). The default: on the zoo's cold starts it needs 28 SQP
+    /// iterations on the cart-pole swing-up where mirroring needs 46 (acados: 30 with
+    /// `PROJECT`, 46 with `MIRROR`), 6 against 7 on the quadrotor, 14 against 13 on the
+    /// unicycle, the same elsewhere; on the thesis loops the same SQP iterations or fewer
+    /// (numbers in `benches/RESULTS.md`).
     Clip,
     /// No modification; the QP backend may fail on a non-convex QP.
     None,
@@ -161,8 +166,8 @@ pub struct SqpSettings {
     /// fewer or equal iterations elsewhere except the CSTR (6 against 5); numbers in
     /// `benches/RESULTS.md`.
     pub globalization: Globalization,
-    /// With [`Globalization::Filter`]: when the full step is rejected and does not reduce
-    /// the constraint violation, try once the second-order correction (one more QP with
+    /// With [`Globalization::Filter`]: when the full step is rejected, does not reduce
+    /// the constraint violation and violates the constraints by more than `tol_primal`, try once the second-order correction (one more QP with
     /// the constraint values taken at the rejected trial point, Wächter & Biegler 2006,
     /// §2.4) before backtracking — the remedy for the Maratos effect, which otherwise
     /// turns Newton's quadratic convergence into a crawl near constrained solutions.
@@ -191,7 +196,7 @@ impl Default for SqpSettings {
             tol_primal: 1e-8,
             tol_complementarity: 1e-6,
             hessian: HessianApproximation::Exact,
-            regularization: Regularization::Mirror,
+            regularization: Regularization::Clip,
             min_eigenvalue: 1e-8,
             reduced_hessian_test: true,
             damping: 0.0,
