@@ -162,7 +162,8 @@ pub struct SqpSettings {
     /// Lagrangian arm 3.20 instead of 4.02 SQP iterations per solve, and on the chapter 5
     /// loops, which use full steps, the same iterations as those), and on the zoo's cold
     /// starts with the exact Hessian it converges where the merit line search stops at
-    /// `max_iter` (cart-pole swing-up: 46 iterations against 50 = `max_iter`) and needs
+    /// `max_iter` (cart-pole swing-up, mirrored Hessian: 46 iterations against 50 =
+    /// `max_iter`; clipped: 28 against 50) and needs
     /// fewer or equal iterations elsewhere except the CSTR (6 against 5); numbers in
     /// `benches/RESULTS.md`.
     pub globalization: Globalization,
