@@ -83,6 +83,13 @@ impl OcpDims {
         (self.horizon + 1) * self.nx
     }
 
+    /// Number of *constraint rows*: every variable of `w` (its bounds), then the path
+    /// constraints stage after stage (`N·NG`), then the terminal constraints (`NGT`). The
+    /// layout of the per-constraint soft-constraint data.
+    pub fn n_rows(&self) -> usize {
+        self.n_variables() + self.horizon * self.ng + self.ngt
+    }
+
     /// Length of the per-stage Hessian storage: `N` blocks of `(NX+NU)²` and one `NX²`.
     pub fn hessian_len(&self) -> usize {
         self.horizon * self.nz() * self.nz() + self.nx * self.nx

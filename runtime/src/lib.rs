@@ -95,7 +95,7 @@ pub use model::{
     CodegenReport, KernelReport, Model, SimplificationBudget, Sparsity, StageDerivatives,
     TerminalDerivatives, TimeDomain,
 };
-pub use ocp::{BoundKind, Ocp, OcpError};
+pub use ocp::{BoundKind, Ocp, OcpError, SoftWeights};
 #[cfg(feature = "clarabel")]
 pub use qp::{ClarabelQp, ClarabelSettings};
 pub use qp::{DefaultQp, QpSolver, RiccatiQp, RiccatiSettings};

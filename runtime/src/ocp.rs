@@ -28,6 +28,23 @@
 //! measured state `x̂`. Path constraints `g` without bounds are not enforced, so a model
 //! with path constraints needs [`Ocp::path_bounds`].
 //!
+//! # Soft constraints
+//! State bounds, path constraints and terminal constraints may be declared *soft*, per
+//! constraint, per side and per stage ([`Ocp::soft`], [`Ocp::soft_at`], [`SoftWeights`]):
+//! a soft side `h_i(w) ≤ hi_i` becomes `h_i(w) ≤ hi_i + t_i`, `t_i ≥ 0`, and the objective
+//! gains `z_i t_i + ½ Z_i t_i²` (acados' `zu, Zu`; `zl, Zl` on lower sides). At a solution
+//! `t_i = max(0, h_i − hi_i)`, so the problem solved is
+//!
+//! ```text
+//! min  J(w) + Σ_soft z_i max(0, viol_i(w)) + ½ Z_i max(0, viol_i(w))²
+//! ```
+//!
+//! subject to the hard constraints only. A disturbance that pushes the state out of its
+//! set then costs a penalty instead of making the problem infeasible. The ℓ1 part is an
+//! *exact* penalty: when `z_i` exceeds the magnitude of the multiplier the hard problem has
+//! on that side, and the hard problem is feasible, both have the same solution. Control
+//! bounds stay hard (they are actuator limits, and the solver projects onto them).
+//!
 //! # Parameters
 //! Each stage `k = 0..=N` has its own parameter vector `p_k` (stage `N` is the terminal
 //! stage), zero by default. They may be changed between solves with
@@ -95,6 +112,19 @@ pub enum OcpError {
     InvalidDt(f64),
     /// A continuous-time model needs a sampling time ([`Ocp::dt`]).
     MissingDt,
+    /// A soft-constraint weight is negative, or both weights of a soft side are zero (a
+    /// soft side needs a positive weight, or it would not constrain at all).
+    InvalidWeight {
+        /// What the weights are.
+        what: &'static str,
+        /// Index of the offending entry.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// Control bounds cannot be soft (they are actuator limits; the solver projects its
+    /// iterates onto them).
+    SoftControlBounds,
     /// A bound update of a built solver would change which bounds are finite (or which
     /// rows are equalities' candidates): the QP's structure is fixed at set-up
     /// ([`crate::Sqp::set_bounds`]).
@@ -144,6 +174,14 @@ impl fmt::Display for OcpError {
                 f,
                 "the model is continuous-time: set the sampling time with Ocp::dt"
             ),
+            OcpError::InvalidWeight { what, index, value } => write!(
+                f,
+                "{what}: entry {index} is {value}; weights must be non-negative, and a soft \
+                 side needs one positive weight"
+            ),
+            OcpError::SoftControlBounds => {
+                write!(f, "control bounds cannot be soft (they are actuator limits)")
+            }
             OcpError::BoundStructure { what, index } => write!(
                 f,
                 "{what}: entry {index} would change between finite and infinite, which is \
@@ -186,6 +224,79 @@ pub struct Ocp<M: Model> {
     terminal_upper: Vec<f64>,
     /// `(N+1)·NP` entries, stage `N` being the terminal stage.
     params: Vec<f64>,
+    /// Soft-constraint weights per constraint row ([`OcpDims::n_rows`]): `[z_lower,
+    /// z_upper, Z_lower, Z_upper]`, `+∞` on hard sides (in both weights).
+    soft: [Vec<f64>; 4],
+}
+
+/// Soft-constraint weights of the constraints of one kind on one stage (`n` entries per
+/// vector, `n` the number of constraints of that kind): the ℓ1 weights `z` and the
+/// quadratic weights `Z` of each lower and upper side (acados' `zl, zu, Zl, Zu`; see the
+/// [module documentation](self)).
+///
+/// A side is soft when both its weights are finite; `+∞` in either makes it hard (the
+/// penalty of an infinite ℓ1 weight *is* the hard constraint). Weights must be
+/// non-negative, not NaN, and a soft side needs at least one positive weight. Soft sides on
+/// absent (infinite) bounds are ignored.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct SoftWeights {
+    /// ℓ1 weights `z_l` of the lower sides.
+    pub l1_lower: Vec<f64>,
+    /// ℓ1 weights `z_u` of the upper sides.
+    pub l1_upper: Vec<f64>,
+    /// Quadratic weights `Z_l` of the lower sides.
+    pub l2_lower: Vec<f64>,
+    /// Quadratic weights `Z_u` of the upper sides.
+    pub l2_upper: Vec<f64>,
+}
+
+impl SoftWeights {
+    /// `n` hard constraints (every weight `+∞`).
+    pub fn hard(n: usize) -> Self {
+        Self::uniform(n, f64::INFINITY, f64::INFINITY)
+    }
+
+    /// `n` constraints soft on both sides, each with weights `l1` and `l2`.
+    pub fn uniform(n: usize, l1: f64, l2: f64) -> Self {
+        Self {
+            l1_lower: vec![l1; n],
+            l1_upper: vec![l1; n],
+            l2_lower: vec![l2; n],
+            l2_upper: vec![l2; n],
+        }
+    }
+
+    /// Checks lengths (`n`) and values; see the type's documentation.
+    pub fn validate(&self, what: &'static str, n: usize) -> Result<(), OcpError> {
+        let sides = [
+            (&self.l1_lower, &self.l2_lower),
+            (&self.l1_upper, &self.l2_upper),
+        ];
+        for (l1, l2) in sides {
+            check_len(what, l1, n)?;
+            check_len(what, l2, n)?;
+            for (index, (&a, &b)) in l1.iter().zip(l2.iter()).enumerate() {
+                for value in [a, b] {
+                    if value.is_nan() {
+                        return Err(OcpError::NotFinite { what, index, value });
+                    }
+                    if value < 0.0 {
+                        return Err(OcpError::InvalidWeight { what, index, value });
+                    }
+                }
+                if a == 0.0 && b == 0.0 {
+                    return Err(OcpError::InvalidWeight {
+                        what,
+                        index,
+                        value: 0.0,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 impl<M: Model> Ocp<M> {
@@ -212,7 +323,100 @@ impl<M: Model> Ocp<M> {
             terminal_lower: vec![f64::NEG_INFINITY; dims.ngt],
             terminal_upper: vec![f64::INFINITY; dims.ngt],
             params: vec![0.0; (n + 1) * dims.np],
+            soft: core::array::from_fn(|_| vec![f64::INFINITY; dims.n_rows()]),
         })
+    }
+
+    /// Declares the `kind` constraints of every stage they exist on soft (or hard) with
+    /// `weights` ([`SoftWeights`], `n` entries each for the `n` constraints of the kind;
+    /// [`BoundKind::Control`] is refused).
+    pub fn soft(mut self, kind: BoundKind, weights: &SoftWeights) -> Result<Self, OcpError> {
+        self.set_soft(kind, weights)?;
+        Ok(self)
+    }
+
+    /// Declares the `kind` constraints of stage `k` soft (or hard) with `weights`; stages as
+    /// for the bounds (`1..=N` for states, `0..N−1` for path constraints, `0` for the
+    /// terminal constraints).
+    pub fn soft_at(
+        mut self,
+        kind: BoundKind,
+        k: usize,
+        weights: &SoftWeights,
+    ) -> Result<Self, OcpError> {
+        self.set_soft_at(kind, k, weights)?;
+        Ok(self)
+    }
+
+    /// [`Ocp::soft`] in place; on `Err` nothing changes.
+    pub fn set_soft(&mut self, kind: BoundKind, weights: &SoftWeights) -> Result<(), OcpError> {
+        let (_, stages, _) = self.bound_layout(kind);
+        self.check_soft(kind, stages.start, weights)?;
+        for k in stages {
+            self.set_soft_at(kind, k, weights)?;
+        }
+        Ok(())
+    }
+
+    /// [`Ocp::soft_at`] in place; on `Err` nothing changes.
+    pub fn set_soft_at(
+        &mut self,
+        kind: BoundKind,
+        k: usize,
+        weights: &SoftWeights,
+    ) -> Result<(), OcpError> {
+        self.check_soft(kind, k, weights)?;
+        let rows = self.soft_rows(kind, k);
+        let sides = [
+            (&weights.l1_lower, &weights.l2_lower, 0),
+            (&weights.l1_upper, &weights.l2_upper, 1),
+        ];
+        for (l1, l2, side) in sides {
+            for (i, row) in rows.clone().enumerate() {
+                let soft = l1[i].is_finite() && l2[i].is_finite();
+                let (a, b) = if soft {
+                    (l1[i], l2[i])
+                } else {
+                    (f64::INFINITY, f64::INFINITY)
+                };
+                self.soft[side][row] = a;
+                self.soft[2 + side][row] = b;
+            }
+        }
+        Ok(())
+    }
+
+    fn check_soft(&self, kind: BoundKind, k: usize, weights: &SoftWeights) -> Result<(), OcpError> {
+        if kind == BoundKind::Control {
+            return Err(OcpError::SoftControlBounds);
+        }
+        let (what, stages, n) = self.bound_layout(kind);
+        check_stage(what, k, stages.start, stages.end - 1)?;
+        weights.validate("soft-constraint weights", n)
+    }
+
+    /// The constraint rows ([`OcpDims::n_rows`]) of the `kind` constraints of stage `k`.
+    pub(crate) fn soft_rows(&self, kind: BoundKind, k: usize) -> core::ops::Range<usize> {
+        let d = self.dims;
+        let n = d.n_variables();
+        match kind {
+            BoundKind::State => d.x(k),
+            BoundKind::Control => d.u(k),
+            BoundKind::Path => {
+                let start = n + k * d.ng;
+                start..start + d.ng
+            }
+            BoundKind::Terminal => {
+                let start = n + d.horizon * d.ng;
+                start..start + d.ngt
+            }
+        }
+    }
+
+    /// The soft-constraint weights per constraint row ([`OcpDims::n_rows`]): `[z_lower,
+    /// z_upper, Z_lower, Z_upper]`, `+∞` on hard sides.
+    pub fn soft_weights(&self) -> [&[f64]; 4] {
+        [&self.soft[0], &self.soft[1], &self.soft[2], &self.soft[3]]
     }
 
     /// Sets the interval length `dt` passed to every stage kernel (required for

@@ -12,6 +12,17 @@
 //!         gtlo ≤ G_T Δx_N ≤ gthi
 //! ```
 //!
+//! # Soft sides
+//! A side of a bound or constraint may be *soft* ([`QpStructure::soft_lower`],
+//! [`QpStructure::soft_upper`]): `a_iᵀΔ ≤ b_i` becomes `a_iᵀΔ ≤ b_i + t_i` with a slack
+//! `t_i ≥ 0` that the objective charges `z_i t_i + ½ Z_i t_i²` (`z_i`, `Z_i ≥ 0` the ℓ1
+//! and quadratic weights of [`QpData`], acados' `zl, zu, Zl, Zu`). The slacks are not part
+//! of the step `Δw`: a backend eliminates them (the Riccati backend per stage, inside its
+//! Newton system) or adds them as variables of its own (clarabel). At the solution the
+//! slack is `t_i = max(0, a_iᵀΔ − b_i)` and the side's multiplier is clipped to
+//! `0 ≤ |ν_i| ≤ z_i + Z_i t_i` (equal where `t_i > 0`): with `z_i` above the largest
+//! multiplier of the hard QP the soft QP has the hard one's solution (an exact penalty).
+//!
 //! with `[A_k | B_k] = ∂f/∂(x,u)` and `r_{k+1} = f(x_k, u_k) − x_{k+1}` (the shooting
 //! defect). The [`QpStructure`] (dimensions, structural non-zeros, which bounds are
 //! finite) is fixed when the solver is built; each iteration passes new values as a
@@ -82,6 +93,51 @@ pub struct QpStructure {
     pub terminal_lower_finite: Vec<bool>,
     /// Per terminal constraint: upper side finite.
     pub terminal_upper_finite: Vec<bool>,
+    /// Per *constraint row* (the variables of `w`, then the path constraints stage-major,
+    /// then the terminal constraints: [`OcpDims::n_rows`]): whether the lower side is soft
+    /// (see the [module documentation](self)). Ignored where the side is not finite.
+    pub soft_lower: Vec<bool>,
+    /// Per constraint row: whether the upper side is soft.
+    pub soft_upper: Vec<bool>,
+}
+
+impl QpStructure {
+    /// Number of soft sides that exist (soft and finite).
+    pub fn soft_sides(&self) -> usize {
+        (0..self.dims.n_rows())
+            .map(|r| usize::from(self.is_soft(r, false)) + usize::from(self.is_soft(r, true)))
+            .sum()
+    }
+
+    /// Whether side `upper` of constraint row `row` is soft and finite.
+    pub fn is_soft(&self, row: usize, upper: bool) -> bool {
+        let d = &self.dims;
+        let n = d.n_variables();
+        let np = d.horizon * d.ng;
+        let finite = if row < n {
+            if upper {
+                self.upper_finite[row]
+            } else {
+                self.lower_finite[row]
+            }
+        } else if row < n + np {
+            if upper {
+                self.path_upper_finite[row - n]
+            } else {
+                self.path_lower_finite[row - n]
+            }
+        } else if upper {
+            self.terminal_upper_finite[row - n - np]
+        } else {
+            self.terminal_lower_finite[row - n - np]
+        };
+        finite
+            && if upper {
+                self.soft_upper[row]
+            } else {
+                self.soft_lower[row]
+            }
+    }
 }
 
 /// The numerical values of one QP (see the [module documentation](self) for the problem).
@@ -114,6 +170,15 @@ pub struct QpData<'a> {
     pub terminal_lower: &'a [f64],
     /// Upper bounds of `G_T Δx_N`.
     pub terminal_upper: &'a [f64],
+    /// ℓ1 weights `z` of the soft lower sides, per constraint row ([`OcpDims::n_rows`];
+    /// finite and non-negative where the side is soft, ignored elsewhere).
+    pub soft_l1_lower: &'a [f64],
+    /// ℓ1 weights of the soft upper sides.
+    pub soft_l1_upper: &'a [f64],
+    /// Quadratic weights `Z` of the soft lower sides.
+    pub soft_l2_lower: &'a [f64],
+    /// Quadratic weights of the soft upper sides.
+    pub soft_l2_upper: &'a [f64],
 }
 
 /// Primal and dual solution of a QP, in the stage layout (see the multiplier convention in
@@ -124,7 +189,7 @@ pub struct QpSolution {
     pub step: Vec<f64>,
     /// Equality multipliers `λ_0, …, λ_N` (`(N+1)·NX`).
     pub equality: Vec<f64>,
-    /// Signed bound multipliers, one per variable.
+    /// Signed bound multipliers, one per variable (on a soft side `|ν| ≤ z + Z t`).
     pub bounds: Vec<f64>,
     /// Signed path constraint multipliers (`N·NG`).
     pub path: Vec<f64>,

@@ -4,9 +4,9 @@
 //!
 //! Instead of one merit function, a trial point `w(α) = w + αΔw` is judged by the pair
 //! `(θ, φ)`: the constraint violation `θ(w) = ‖c(w)‖₁` (as in [`super::line_search`]) and
-//! the objective `φ(w) = J(w)`. The filter `F` holds pairs that are forbidden within a
+//! the objective `φ(w) = J(w) + P(w)` (with the soft penalty `P`, [`super::kkt`]). The filter `F` holds pairs that are forbidden within a
 //! solve; `w(α)` is acceptable to it when, for every `(θ_j, φ_j) ∈ F`,
-//! `θ(w(α)) < θ_j` or `φ(w(α)) < φ_j`. With `m = ∇Jᵀ Δw` the predicted change of the
+//! `θ(w(α)) < θ_j` or `φ(w(α)) < φ_j`. With `m = ∇Jᵀ Δw + P′(w; Δw)` the predicted change of the
 //! objective:
 //!
 //! - **f-type step** (the *switching condition* `m < 0` and `α (−m)^{s_φ} > δ θ(w)^{s_θ}`
@@ -59,7 +59,7 @@ pub struct Point {
     pub theta: f64,
     /// `φ(w)`.
     pub phi: f64,
-    /// `m = ∇J(w)ᵀΔw`.
+    /// `m = ∇J(w)ᵀΔw` plus the bound on the soft penalty's slope.
     pub slope: f64,
 }
 

@@ -46,7 +46,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
                 residuals = NAN_RESIDUALS;
                 break SolveStatus::NonFiniteModel;
             }
-            objective = self.lin.values.objective();
+            objective = kkt::objective(&d, &self.it.w, &self.lin.values, &self.bounds);
             residuals = kkt::residuals(
                 &d,
                 &mut self.it,

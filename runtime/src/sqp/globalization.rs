@@ -11,7 +11,7 @@ use crate::qp::QpSolution;
 use super::evaluation::Linearization;
 use super::filter::{Filter, Point, Verdict};
 use super::iterate::{Bounds, Iterate};
-use super::kkt::violation;
+use super::kkt::{objective, soft_slope, violation};
 use super::line_search::{backtrack, clamped_trial, linearized_defect, LineSearch, Trial};
 use super::settings::{Globalization, SqpSettings};
 
@@ -108,13 +108,14 @@ impl Globalizer {
         if first {
             self.filter.reset(theta);
         }
-        let phi = lin.values.objective();
+        let phi = objective(&d, &it.w, &lin.values, bounds);
         let slope = lin
             .gradient
             .iter()
             .zip(&qp.step)
             .map(|(g, s)| g * s)
-            .sum::<f64>();
+            .sum::<f64>()
+            + soft_slope(&d, &it.w, &qp.step, lin, bounds);
         let at = Point { theta, phi, slope };
         let rounding = 1e3 * f64::EPSILON * (1.0 + phi.abs());
         let mut defect: Option<f64> = None;
@@ -123,7 +124,7 @@ impl Globalizer {
             clamped_trial(&d, it, qp, bounds, x0, alpha, &mut trial.w);
             if trial.values.evaluate(ocp, &trial.w) {
                 let (theta_t, _) = violation(&d, &trial.w, Some(x0), &trial.values, bounds);
-                let phi_t = trial.values.objective();
+                let phi_t = objective(&d, &trial.w, &trial.values, bounds);
                 let phi_slack = rounding + alpha * qp.gap;
                 let mut verdict = at_verdict(
                     &self.filter,

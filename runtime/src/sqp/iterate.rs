@@ -51,6 +51,13 @@ pub struct Bounds {
     pub terminal_lower: Vec<f64>,
     /// Upper bounds of the terminal constraints.
     pub terminal_upper: Vec<f64>,
+    /// The soft-constraint weights per constraint row ([`OcpDims::n_rows`]): `[z_lower,
+    /// z_upper, Z_lower, Z_upper]`, `+∞` on hard sides.
+    pub soft: [Vec<f64>; 4],
+    /// The hard variable bounds (soft sides `∓∞`): what iterates are projected onto.
+    pub hard_lower: Vec<f64>,
+    /// The hard upper variable bounds.
+    pub hard_upper: Vec<f64>,
 }
 
 impl Bounds {
@@ -69,14 +76,41 @@ impl Bounds {
             path_upper.extend_from_slice(hi);
         }
         let (tl, tu) = ocp.terminal_bounds_of();
-        Self {
+        let mut b = Self {
+            hard_lower: lower.clone(),
+            hard_upper: upper.clone(),
             lower,
             upper,
             path_lower,
             path_upper,
             terminal_lower: tl.to_vec(),
             terminal_upper: tu.to_vec(),
+            soft: ocp.soft_weights().map(<[f64]>::to_vec),
+        };
+        b.harden();
+        b
+    }
+
+    /// `hard_lower`, `hard_upper` from the bounds and the soft sides.
+    fn harden(&mut self) {
+        for i in 0..self.lower.len() {
+            self.hard_lower[i] = if self.soft[0][i].is_finite() {
+                f64::NEG_INFINITY
+            } else {
+                self.lower[i]
+            };
+            self.hard_upper[i] = if self.soft[1][i].is_finite() {
+                f64::INFINITY
+            } else {
+                self.upper[i]
+            };
         }
+    }
+
+    /// Whether side `upper` of constraint row `row` ([`OcpDims::n_rows`]) is soft.
+    #[inline]
+    pub fn is_soft(&self, row: usize, upper: bool) -> bool {
+        self.soft[usize::from(upper)][row].is_finite()
     }
 
     /// Copies the bounds of `ocp` (of the same dimensions) in place.
@@ -91,11 +125,16 @@ impl Bounds {
         let (tl, tu) = ocp.terminal_bounds_of();
         self.terminal_lower.copy_from_slice(tl);
         self.terminal_upper.copy_from_slice(tu);
+        for (out, w) in self.soft.iter_mut().zip(ocp.soft_weights()) {
+            out.copy_from_slice(w);
+        }
+        self.harden();
     }
 
-    /// Projects `w` onto the variable bounds.
+    /// Projects `w` onto the hard variable bounds (soft sides are not projected onto: the
+    /// iterate may violate them, at a price).
     pub fn clamp(&self, w: &mut [f64]) {
-        for ((v, &lo), &hi) in w.iter_mut().zip(&self.lower).zip(&self.upper) {
+        for ((v, &lo), &hi) in w.iter_mut().zip(&self.hard_lower).zip(&self.hard_upper) {
             *v = v.clamp(lo, hi);
         }
     }

@@ -1,7 +1,9 @@
 //! Backtracking line search on the ℓ1 merit function.
 //!
-//! `φ_ρ(w) = J(w) + ρ ‖c(w)‖₁`, where `‖c‖₁` sums the equality defects and the
-//! inequality violations ([`super::kkt::violation`]). Along a QP step `Δw` that satisfies
+//! `φ_ρ(w) = J(w) + P(w) + ρ ‖c(w)‖₁`, where `P` is the soft penalty
+//! ([`super::kkt::soft_penalty`]) and `‖c‖₁` sums the equality defects and the hard
+//! inequality violations ([`super::kkt::violation`]); the slope of `P` along the step is
+//! bounded by [`super::kkt::soft_slope`]. Along a QP step `Δw` that satisfies
 //! the linearised constraints, the directional derivative is at most
 //! `D = ∇Jᵀ Δw − ρ ‖c(w)‖₁` (Nocedal & Wright, Thm. 18.2), which is negative for
 //! `ρ > ‖multipliers‖∞` and a positive semidefinite QP Hessian; the penalty is raised to
@@ -22,7 +24,7 @@ use crate::qp::QpSolution;
 
 use super::evaluation::{Linearization, Values};
 use super::iterate::{Bounds, Iterate};
-use super::kkt::violation;
+use super::kkt::{objective, soft_slope, violation};
 use super::settings::SqpSettings;
 
 /// How a line search ended.
@@ -72,13 +74,14 @@ pub fn backtrack<M: Model>(
         *rho = settings.penalty_factor * multipliers;
     }
     let (infeasibility, _) = violation(&d, &it.w, Some(x0), &lin.values, bounds);
-    let phi = lin.values.objective() + *rho * infeasibility;
+    let phi = objective(&d, &it.w, &lin.values, bounds) + *rho * infeasibility;
     let slope = lin
         .gradient
         .iter()
         .zip(&qp.step)
         .map(|(g, s)| g * s)
         .sum::<f64>()
+        + soft_slope(&d, &it.w, &qp.step, lin, bounds)
         - *rho * infeasibility;
     // A non-negative slope means the step is no descent direction to working precision
     // (near a solution); sufficient decrease is then only asked up to rounding. The slope
@@ -103,7 +106,8 @@ pub fn backtrack<M: Model>(
         clamped_trial(&d, it, qp, bounds, x0, alpha, &mut trial.w);
         if trial.values.evaluate(ocp, &trial.w) {
             let (infeasibility, _) = violation(&d, &trial.w, Some(x0), &trial.values, bounds);
-            let phi_trial = trial.values.objective() + *rho * infeasibility;
+            let phi_trial =
+                objective(&d, &trial.w, &trial.values, bounds) + *rho * infeasibility;
             let bound = phi + settings.armijo * alpha * slope + rounding + alpha * qp.gap;
             if phi_trial <= bound {
                 return LineSearch::Accepted(alpha);

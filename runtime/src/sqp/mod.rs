@@ -214,7 +214,7 @@ impl QpBuffers {
         relative(&mut self.terminal_upper, &b.terminal_upper, gt);
     }
 
-    fn data<'a>(&'a self, lin: &'a Linearization) -> QpData<'a> {
+    fn data<'a>(&'a self, lin: &'a Linearization, b: &'a Bounds) -> QpData<'a> {
         QpData {
             hessian: &lin.hessian,
             gradient: &lin.gradient,
@@ -228,6 +228,10 @@ impl QpBuffers {
             terminal_jacobian: &lin.terminal_jacobian,
             terminal_lower: &self.terminal_lower,
             terminal_upper: &self.terminal_upper,
+            soft_l1_lower: &b.soft[0],
+            soft_l1_upper: &b.soft[1],
+            soft_l2_lower: &b.soft[2],
+            soft_l2_upper: &b.soft[3],
         }
     }
 }
@@ -442,6 +446,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             path_upper_finite: finite(&bounds.path_upper),
             terminal_lower_finite: finite(&bounds.terminal_lower),
             terminal_upper_finite: finite(&bounds.terminal_upper),
+            soft_lower: (0..d.n_rows()).map(|r| bounds.is_soft(r, false)).collect(),
+            soft_upper: (0..d.n_rows()).map(|r| bounds.is_soft(r, true)).collect(),
         };
 
         // A representative QP for backends that scale their data: the linearisation at
@@ -465,7 +471,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         }
         let mut qp_buffers = QpBuffers::new(&d);
         qp_buffers.fill(&d, &it.w, None, &lin, &bounds);
-        let qp = Q::for_model::<M>(&structure, &qp_buffers.data(&lin), &qp_settings)
+        let qp = Q::for_model::<M>(&structure, &qp_buffers.data(&lin, &bounds), &qp_settings)
             .map_err(SetupError::Qp)?;
 
         let empty = Report {
@@ -741,7 +747,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         let x0 = with_x0.then_some(&self.x0[..]);
         self.qp_buffers
             .fill(&self.dims, &self.it.w, x0, &self.lin, &self.bounds);
-        self.qp.update(&self.qp_buffers.data(&self.lin))?;
+        self.qp.update(&self.qp_buffers.data(&self.lin, &self.bounds))?;
         self.qp.warm_start(&QpGuess {
             equality: &self.it.equality,
             bounds: &self.it.bounds,
@@ -796,7 +802,7 @@ fn convexify(
             h[i * d.nx + i] += damping;
         }
     }
-    let fixed = |i: usize| bounds.lower[i] == bounds.upper[i];
+    let fixed = |i: usize| bounds.hard_lower[i] == bounds.hard_upper[i];
     for k in 0..d.horizon {
         decouple_fixed(&mut lin.hessian[OcpDims::block(k, nz2)], nz, |i| {
             fixed(k * nz + i)
@@ -842,7 +848,11 @@ mod tests {
     use super::*;
 
     fn bounds(lower: Vec<f64>, upper: Vec<f64>) -> Bounds {
+        let n = lower.len();
         Bounds {
+            hard_lower: lower.clone(),
+            hard_upper: upper.clone(),
+            soft: core::array::from_fn(|_| vec![f64::INFINITY; n]),
             lower,
             upper,
             path_lower: Vec::new(),

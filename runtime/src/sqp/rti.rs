@@ -114,7 +114,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
                 if !finite {
                     break 'feedback SolveStatus::NonFiniteModel;
                 }
-                objective = self.trial.values.objective();
+                objective =
+                    kkt::objective(&d, &self.it.w, &self.trial.values, &self.bounds);
                 SolveStatus::RealTimeIteration
             }
         };
