@@ -100,7 +100,8 @@ pub use ocp::{BoundKind, Ocp, OcpError, SoftWeights};
 pub use qp::{ClarabelQp, ClarabelSettings};
 pub use qp::{DefaultQp, QpSolver, RiccatiQp, RiccatiSettings};
 pub use solution::{
-    KktResiduals, Multipliers, OwnedSolution, Solution, SolveError, SolveStatus, Timing,
+    KktResiduals, Multipliers, OwnedSolution, Side, Solution, SolveError, SolveStatus, Timing,
+    Violation,
 };
 pub use sqp::{
     Globalization, HessianApproximation, Regularization, SettingsError, SetupError, Sqp, SqpMode,

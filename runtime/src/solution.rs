@@ -6,6 +6,7 @@ use core::fmt;
 use core::time::Duration;
 
 use crate::layout::OcpDims;
+use crate::ocp::BoundKind;
 
 /// How a solve (or one real-time iteration) ended.
 ///
@@ -174,6 +175,34 @@ pub struct Timing {
     pub preparation: Duration,
 }
 
+/// Which side of a bound or constraint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// `lower ≤ h`.
+    Lower,
+    /// `h ≤ upper`.
+    Upper,
+}
+
+/// One violated side of a bound or constraint at the returned iterate (see
+/// [`Solution::violations`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Violation {
+    /// What is violated: a state or control bound, a path or the terminal constraint.
+    pub kind: BoundKind,
+    /// The stage (`0` for the terminal constraints).
+    pub stage: usize,
+    /// The index within the stage's block of that kind.
+    pub index: usize,
+    /// Which side.
+    pub side: Side,
+    /// By how much (positive).
+    pub amount: f64,
+    /// Whether the side is soft (a violation the problem allows, at a price) or hard (the
+    /// iterate is not feasible, e.g. after a failed solve).
+    pub soft: bool,
+}
+
 /// Multipliers of the OCP at the returned iterate, borrowed from the solver.
 ///
 /// Conventions: the Lagrangian is `J + λ_0ᵀ(x_0 − x̂) + Σ_k λ_{k+1}ᵀ(x_{k+1} − f_k) +
@@ -241,6 +270,11 @@ pub struct Solution<'a> {
     pub residuals: KktResiduals,
     /// Time split.
     pub timing: Timing,
+    /// The largest violation of a bound or constraint side, soft or hard, at the returned
+    /// iterate (`0` when every one holds; the initial condition and the dynamics are not
+    /// included, see [`KktResiduals::primal_feasibility`]).
+    pub max_violation: f64,
+    pub(crate) violations: &'a [Violation],
     pub(crate) dims: OcpDims,
     pub(crate) w: &'a [f64],
     /// Multipliers at the returned iterate.
@@ -261,6 +295,15 @@ impl<'a> Solution<'a> {
     /// The control `u_k`, `k = 0..N−1`; `u(0)` is the MPC feedback.
     pub fn u(&self, k: usize) -> &'a [f64] {
         &self.w[self.dims.u(k)]
+    }
+
+    /// Every side of a bound or constraint violated by more than the solver's
+    /// `tol_primal` at the returned iterate, in the order state and control bounds by
+    /// stage, path constraints by stage, terminal constraints. With soft constraints a
+    /// solved problem may list soft sides here; a hard one means the iterate is
+    /// infeasible.
+    pub fn violations(&self) -> &'a [Violation] {
+        self.violations
     }
 
     /// The stacked variable `w = (x_0, u_0, …, x_N)` (see [`crate::layout`]).
@@ -294,6 +337,10 @@ pub struct OwnedSolution {
     pub residuals: KktResiduals,
     /// Time split.
     pub timing: Timing,
+    /// See [`Solution::max_violation`].
+    pub max_violation: f64,
+    /// See [`Solution::violations`].
+    pub violations: Vec<Violation>,
     /// States `x_0..x_N`.
     pub x: Vec<Vec<f64>>,
     /// Controls `u_0..u_{N−1}`.
@@ -309,6 +356,8 @@ impl From<Solution<'_>> for OwnedSolution {
             qp_iterations: s.qp_iterations,
             residuals: s.residuals,
             timing: s.timing,
+            max_violation: s.max_violation,
+            violations: s.violations.to_vec(),
             x: s.states().map(<[f64]>::to_vec).collect(),
             u: s.controls().map(<[f64]>::to_vec).collect(),
         }

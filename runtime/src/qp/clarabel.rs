@@ -11,6 +11,12 @@
 //!   Rows for infinite sides are never created, so clarabel never sees an infinite (or
 //!   huge) bound and never switches on its presolve, which would disable data updates.
 //!
+//! - a soft side ([`QpStructure::soft_lower`], `soft_upper`) gets a slack variable
+//!   `t ≥ 0` after `Δw`: its row becomes `±a_iᵀΔ − t ≤ b_i`, one more non-negative row
+//!   `−t ≤ 0` keeps the slack non-negative, and the objective gains `z t + ½ Z t²` (a
+//!   diagonal entry of `P`, an entry of `q`). The slacks are explicit here, which makes
+//!   this backend an independent check of the Riccati backend's elimination.
+//!
 //! The sparsity patterns of `P` and `A` are built once, from the [`QpStructure`], keeping
 //! structural zeros; every later QP only overwrites values through clarabel's
 //! `update_P` / `update_A` / `update_q` / `update_b`, which keep the symbolic factorisation.
@@ -114,6 +120,8 @@ enum Value {
     Path(usize, f64),
     /// `scale · terminal_jacobian[i]`.
     Terminal(usize, f64),
+    /// The quadratic weight of soft side `(row, upper)`.
+    SoftQuadratic(usize, bool),
 }
 
 /// Where an entry of `b` takes its value from.
@@ -126,6 +134,8 @@ enum Rhs {
     PathUpper(usize),
     TerminalLower(usize),
     TerminalUpper(usize),
+    /// A slack's non-negativity row.
+    Zero,
 }
 
 /// Which multiplier a row's dual belongs to, and with which sign.
@@ -135,6 +145,8 @@ enum Dual {
     Bound(usize, f64),
     Path(usize, f64),
     Terminal(usize, f64),
+    /// A slack's non-negativity row (its dual is not reported).
+    Slack,
 }
 
 /// The clarabel backend; see the [module documentation](self).
@@ -148,6 +160,10 @@ pub struct ClarabelQp {
     b_values: Vec<f64>,
     b_sources: Vec<Rhs>,
     duals: Vec<Dual>,
+    /// Soft side `(row, upper)` of each slack variable.
+    soft: Vec<(usize, bool)>,
+    /// Length of `Δw`.
+    n: usize,
     nx: usize,
     /// Deadline in nanoseconds after `clock`, or `u64::MAX` for none; read by the
     /// termination callback.
@@ -199,7 +215,15 @@ impl ClarabelQp {
         for (v, s) in self.a_values.iter_mut().zip(&self.a_sources) {
             *v = value(*s, data);
         }
-        self.q_values.copy_from_slice(data.gradient);
+        let n = self.n;
+        self.q_values[..n].copy_from_slice(data.gradient);
+        for (q, &(row, upper)) in self.q_values[n..].iter_mut().zip(&self.soft) {
+            *q = if upper {
+                data.soft_l1_upper[row]
+            } else {
+                data.soft_l1_lower[row]
+            };
+        }
         for (v, s) in self.b_values.iter_mut().zip(&self.b_sources) {
             *v = rhs(*s, data);
         }
@@ -213,6 +237,8 @@ fn value(source: Value, d: &QpData<'_>) -> f64 {
         Value::Dynamics(i, s) => s * d.dynamics_jacobian[i],
         Value::Path(i, s) => s * d.path_jacobian[i],
         Value::Terminal(i, s) => s * d.terminal_jacobian[i],
+        Value::SoftQuadratic(row, true) => d.soft_l2_upper[row],
+        Value::SoftQuadratic(row, false) => d.soft_l2_lower[row],
     }
 }
 
@@ -225,6 +251,7 @@ fn rhs(source: Rhs, d: &QpData<'_>) -> f64 {
         Rhs::PathUpper(i) => d.path_upper[i],
         Rhs::TerminalLower(i) => -d.terminal_lower[i],
         Rhs::TerminalUpper(i) => d.terminal_upper[i],
+        Rhs::Zero => 0.0,
     }
 }
 
@@ -306,8 +333,20 @@ impl QpSolver for ClarabelQp {
         }
         let n_eq = duals.len();
         let mut row = n_eq;
+        // Soft sides in row order; slack `j` is variable `n + j`.
+        let mut soft: Vec<(usize, bool)> = Vec::new();
+        let mut slack = |a_entries: &mut Vec<(usize, usize, Value)>,
+                         qp_row: usize,
+                         upper: bool,
+                         row: usize| {
+            if s.is_soft(qp_row, upper) {
+                a_entries.push((row, n + soft.len(), Value::Constant(-1.0)));
+                soft.push((qp_row, upper));
+            }
+        };
         let mut push_bound = |i: usize, upper: bool, row: &mut usize| {
             let sign = if upper { 1.0 } else { -1.0 };
+            slack(&mut a_entries, i, upper, *row);
             a_entries.push((*row, i, Value::Constant(sign)));
             b_sources.push(if upper { Rhs::Upper(i) } else { Rhs::Lower(i) });
             duals.push(Dual::Bound(i, sign));
@@ -334,6 +373,7 @@ impl QpSolver for ClarabelQp {
                     if !finite {
                         continue;
                     }
+                    slack(&mut a_entries, n + idx, sign > 0.0, row);
                     for (r, c) in row_entries(&s.path_jacobian, j) {
                         let src = k * ng * nz + r + c * ng;
                         a_entries.push((row, d.z(k).start + c, Value::Path(src, sign)));
@@ -356,6 +396,7 @@ impl QpSolver for ClarabelQp {
                 if !finite {
                     continue;
                 }
+                slack(&mut a_entries, n + d.horizon * ng + j, sign > 0.0, row);
                 for (r, c) in row_entries(&s.terminal_jacobian, j) {
                     let src = r + c * ngt;
                     a_entries.push((row, d.x(d.horizon).start + c, Value::Terminal(src, sign)));
@@ -369,10 +410,20 @@ impl QpSolver for ClarabelQp {
                 row += 1;
             }
         }
+        drop(slack);
+        let n_soft = soft.len();
+        for (j, &(qp_row, upper)) in soft.iter().enumerate() {
+            a_entries.push((row, n + j, Value::Constant(-1.0)));
+            b_sources.push(Rhs::Zero);
+            duals.push(Dual::Slack);
+            p_entries.push((n + j, n + j, Value::SoftQuadratic(qp_row, upper)));
+            row += 1;
+        }
         let m = row;
+        let n_all = n + n_soft;
 
-        let (mut p, p_sources) = compress(n, n, p_entries);
-        let (mut a, a_sources) = compress(m, n, a_entries);
+        let (mut p, p_sources) = compress(n_all, n_all, p_entries);
+        let (mut a, a_sources) = compress(m, n_all, a_entries);
         let this_values = |sources: &[Value]| -> Vec<f64> {
             sources
                 .iter()
@@ -381,11 +432,18 @@ impl QpSolver for ClarabelQp {
         };
         p.nzval = this_values(&p_sources);
         a.nzval = this_values(&a_sources);
-        let q: Vec<f64> = initial
+        let mut q: Vec<f64> = initial
             .gradient
             .iter()
             .map(|&v| finite_or_zero(v))
             .collect();
+        q.extend(soft.iter().map(|&(row, upper)| {
+            finite_or_zero(if upper {
+                initial.soft_l1_upper[row]
+            } else {
+                initial.soft_l1_lower[row]
+            })
+        }));
         let b: Vec<f64> = b_sources
             .iter()
             .map(|&src| finite_or_zero(rhs(src, initial)))
@@ -424,6 +482,8 @@ impl QpSolver for ClarabelQp {
             b_values: b,
             b_sources,
             duals,
+            soft,
+            n,
             nx,
             deadline,
             clock,
@@ -479,7 +539,7 @@ impl QpSolver for ClarabelQp {
         if status != QpStatus::Solved {
             return status;
         }
-        out.step.copy_from_slice(&sol.x);
+        out.step.copy_from_slice(&sol.x[..self.n]);
         out.bounds.fill(0.0);
         out.path.fill(0.0);
         out.terminal.fill(0.0);
@@ -489,6 +549,7 @@ impl QpSolver for ClarabelQp {
                 Dual::Bound(i, s) => out.bounds[i] += s * z,
                 Dual::Path(i, s) => out.path[i] += s * z,
                 Dual::Terminal(i, s) => out.terminal[i] += s * z,
+                Dual::Slack => {}
             }
         }
         status

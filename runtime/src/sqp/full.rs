@@ -114,6 +114,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             iterations += 1;
         };
         timing.total = start.elapsed();
+        // At exit the linearisation is that of the iterate (the loop breaks before a step).
+        let max_violation = self.record_violations(false, status != SolveStatus::NonFiniteModel);
         self.report = Report {
             status,
             objective,
@@ -121,6 +123,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_iterations,
             residuals,
             timing,
+            max_violation,
         };
         self.phase = Phase::Finished;
         Ok(self.solution())

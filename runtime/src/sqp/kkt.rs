@@ -17,8 +17,11 @@
 //! `max(0, |ν_i| − z_i − Z_i t_i)` joins the stationarity, `κ_i t_i` and
 //! `|ν_i| · max(0, hi_i − h_i)` (the slack of the softened side) the complementarity.
 
+use crate::prelude::*;
+
 use crate::layout::OcpDims;
-use crate::solution::KktResiduals;
+use crate::ocp::BoundKind;
+use crate::solution::{KktResiduals, Side, Violation};
 
 use super::evaluation::{Linearization, Values};
 use super::iterate::{Bounds, Iterate};
@@ -249,4 +252,53 @@ pub fn residuals(
         primal_feasibility,
         complementarity: comp,
     }
+}
+
+/// The sides of bounds and constraints that `w` violates by more than `tol`, into `out`
+/// (cleared first; its capacity, the number of finite sides, is reserved at set-up, so
+/// this does not allocate); returns the largest violation of any side.
+pub fn violations(
+    d: &OcpDims,
+    w: &[f64],
+    v: &Values,
+    b: &Bounds,
+    tol: f64,
+    out: &mut Vec<Violation>,
+) -> f64 {
+    out.clear();
+    let n = d.n_variables();
+    let np = d.horizon * d.ng;
+    let nz = d.nz();
+    let mut largest = 0.0f64;
+    for_each_row(d, w, v, b, |row, x, lo, hi| {
+        let (kind, stage, index) = if row < n {
+            let (k, i) = (row / nz, row % nz);
+            if i < d.nx {
+                (BoundKind::State, k, i)
+            } else {
+                (BoundKind::Control, k, i - d.nx)
+            }
+        } else if row < n + np {
+            (BoundKind::Path, (row - n) / d.ng, (row - n) % d.ng)
+        } else {
+            (BoundKind::Terminal, 0, row - n - np)
+        };
+        for (side, amount, upper) in [(Side::Lower, lo - x, false), (Side::Upper, x - hi, true)] {
+            if !(amount > 0.0) {
+                continue;
+            }
+            largest = largest.max(amount);
+            if amount > tol && out.len() < out.capacity() {
+                out.push(Violation {
+                    kind,
+                    stage,
+                    index,
+                    side,
+                    amount,
+                    soft: b.is_soft(row, upper),
+                });
+            }
+        }
+    });
+    largest
 }

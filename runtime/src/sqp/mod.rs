@@ -70,7 +70,9 @@ use crate::layout::OcpDims;
 use crate::model::{Model, Sparsity};
 use crate::ocp::{BoundKind, Ocp, OcpError};
 use crate::qp::{DefaultQp, QpData, QpError, QpGuess, QpSolution, QpSolver, QpStatus, QpStructure};
-use crate::solution::{KktResiduals, Multipliers, Solution, SolveError, SolveStatus, Timing};
+use crate::solution::{
+    KktResiduals, Multipliers, Solution, SolveError, SolveStatus, Timing, Violation,
+};
 
 /// Why an [`Sqp`] could not be built.
 #[derive(Clone, Debug, PartialEq)]
@@ -152,6 +154,7 @@ struct Report {
     qp_iterations: u32,
     residuals: KktResiduals,
     timing: Timing,
+    max_violation: f64,
 }
 
 /// Right-hand sides and step bounds of the QP, relative to the iterate.
@@ -326,6 +329,8 @@ pub struct Sqp<M: Model, Q: QpSolver = DefaultQp> {
     phase: Phase,
     preparation: Preparation,
     report: Report,
+    /// The violated sides of the last solve, in storage for every finite side.
+    violations: Vec<Violation>,
 }
 
 impl<M: Model, Q: QpSolver> fmt::Debug for Sqp<M, Q> {
@@ -481,8 +486,21 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_iterations: 0,
             residuals: NAN_RESIDUALS,
             timing: Timing::default(),
+            max_violation: f64::NAN,
         };
+        let finite_sides = [
+            &structure.lower_finite,
+            &structure.upper_finite,
+            &structure.path_lower_finite,
+            &structure.path_upper_finite,
+            &structure.terminal_lower_finite,
+            &structure.terminal_upper_finite,
+        ]
+        .iter()
+        .map(|v| v.iter().filter(|f| **f).count())
+        .sum();
         Ok(Self {
+            violations: Vec::with_capacity(finite_sides),
             globalizer: Globalizer::new(settings.max_iter),
             settings,
             dims: d,
@@ -653,6 +671,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_iterations: r.qp_iterations,
             residuals: r.residuals,
             timing: r.timing,
+            max_violation: r.max_violation,
+            violations: &self.violations,
             dims: self.dims,
             w: &self.it.w,
             multipliers: Multipliers {
@@ -712,6 +732,28 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         self.it.sanitize(&d, &self.bounds);
         self.bounds.clamp(&mut self.it.w);
         self.phase = Phase::Ready;
+    }
+
+    /// Records the violated sides at the iterate, whose model values are `values` (the
+    /// linearisation's, or the trial's after a real-time step); NaN without values.
+    fn record_violations(&mut self, trial: bool, finite: bool) -> f64 {
+        if !finite {
+            self.violations.clear();
+            return f64::NAN;
+        }
+        let values = if trial {
+            &self.trial.values
+        } else {
+            &self.lin.values
+        };
+        kkt::violations(
+            &self.dims,
+            &self.it.w,
+            values,
+            &self.bounds,
+            self.settings.tol_primal,
+            &mut self.violations,
+        )
     }
 
     fn converged(&self, r: &KktResiduals) -> bool {

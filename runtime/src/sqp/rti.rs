@@ -120,6 +120,13 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             }
         };
         timing.total = start.elapsed();
+        // After a step the trial's values are the iterate's; before one, the
+        // preparation's linearisation is (when it was finite).
+        let max_violation = match (iterations, prep.status) {
+            (1, _) => self.record_violations(true, status != SolveStatus::NonFiniteModel),
+            (_, Err(SolveStatus::NonFiniteModel)) => self.record_violations(false, false),
+            _ => self.record_violations(false, true),
+        };
         self.report = Report {
             status,
             objective,
@@ -127,6 +134,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_iterations,
             residuals: prep.residuals,
             timing,
+            max_violation,
         };
         self.phase = Phase::Finished;
         Ok(self.solution())

@@ -37,6 +37,7 @@ mod dense;
 pub(crate) mod recursion;
 mod rows;
 pub(crate) mod shape;
+mod soft;
 
 use crate::clock::Instant;
 
@@ -186,7 +187,7 @@ impl RiccatiQp {
         let rows = self.rows.residuals(&self.y, &mut self.r_d);
         let (ri, rq) = (rows.sides, rows.equalities);
         Residuals {
-            dual: norm_inf(&self.r_d),
+            dual: norm_inf(&self.r_d).max(rows.soft_dual),
             dynamics: norm_inf(&self.r_e),
             rows: if ri.is_nan() || rq.is_nan() {
                 f64::NAN
@@ -388,7 +389,7 @@ impl RiccatiQp {
         }
         let delta = self.settings.equality_regularization / (1.0 + diagonal);
         self.rows.set_equality_regularization(delta);
-        self.scale_gradient = 1.0 + norm_inf(&self.gradient);
+        self.scale_gradient = 1.0 + norm_inf(&self.gradient).max(self.rows.soft_weight_scale());
         self.scale_residual = 1.0 + norm_inf(&self.residual);
         self.scale_rhs = self.rows.rhs_scale();
     }
@@ -540,6 +541,11 @@ impl QpSolver for RiccatiQp {
 
     fn update(&mut self, data: &QpData<'_>) -> Result<(), QpError> {
         self.fill(data);
+        if !self.rows.soft_weights_valid() {
+            return Err(QpError(
+                "soft-constraint weights must be finite and non-negative".into(),
+            ));
+        }
         self.warm = false;
         Ok(())
     }
@@ -584,7 +590,7 @@ impl QpSolver for RiccatiQp {
         if !(self.y.iter().chain(&self.pi).all(|v| v.is_finite()) && self.rows.finite()) {
             return QpStatus::Failed;
         }
-        out.gap = self.rows.mu() * self.rows.sides() as f64;
+        out.gap = self.rows.mu() * self.rows.pairs() as f64;
         out.step.copy_from_slice(&self.y);
         out.equality.copy_from_slice(&self.pi);
         out.bounds.fill(0.0);

@@ -30,6 +30,12 @@
 //! `w a aᵀ` to its stage's Hessian block and `γ a` to its gradient: the Newton system keeps
 //! the stage structure that the Riccati recursion needs.
 //!
+//! # Soft sides
+//! A side may be soft (see [`crate::qp`]): it is then not a hard side but one of the
+//! [`SoftSides`], with a second slack and multiplier and its own elimination (the
+//! `soft` module), and a row with a soft side is never an equality. Its weight and
+//! gradient term enter the same diagonals and per-row terms as the hard sides'.
+//!
 //! # Storage
 //! Box rows need no coefficients: their sides and equalities address the variable in the
 //! stacked vector directly, and their weights collect in one diagonal per variable. Only
@@ -41,6 +47,7 @@ use crate::prelude::*;
 use core::ops::Range;
 
 use super::dense::{axpy, dot};
+use super::soft::SoftSides;
 use crate::layout::OcpDims;
 use crate::qp::{QpData, QpStructure};
 
@@ -82,6 +89,10 @@ struct Candidate {
     subject: Subject,
     lower_finite: bool,
     upper_finite: bool,
+    /// The constraint row ([`OcpDims::n_rows`]) for the soft weights.
+    row: usize,
+    lower_soft: bool,
+    upper_soft: bool,
 }
 
 /// The rows of the QP with their slacks, multipliers, residuals and Newton directions.
@@ -127,6 +138,8 @@ pub struct Rows {
     inv_s: Vec<f64>,
     /// The step limit of the last `recover`.
     step_limit: f64,
+    /// The soft sides.
+    soft: SoftSides,
 }
 
 /// Which right-hand side [`Rows::eliminate`] builds.
@@ -151,6 +164,8 @@ pub struct RowResiduals {
     pub mu: f64,
     /// `max(‖λ‖∞, ‖η‖∞)`.
     pub multiplier_scale: f64,
+    /// `‖r_t‖∞`, the soft slacks' stationarity (zero without soft sides).
+    pub soft_dual: f64,
 }
 
 /// One step of `‖·‖∞` (see [`norm_inf`]): the running maximum `max` of `|x|` and whether
@@ -189,6 +204,9 @@ impl Rows {
                     subject: Subject::Variable(var),
                     lower_finite: s.lower_finite[var],
                     upper_finite: s.upper_finite[var],
+                    row: var,
+                    lower_soft: s.is_soft(var, false),
+                    upper_soft: s.is_soft(var, true),
                 });
             }
         }
@@ -202,18 +220,20 @@ impl Rows {
             let coefficient_start = coefficients_len;
             let count = if k < d.horizon { d.ng } else { d.ngt };
             for j in 0..count {
-                let (lo, hi, t) = if k < d.horizon {
+                let (lo, hi, t, row) = if k < d.horizon {
                     let i = k * d.ng + j;
                     (
                         s.path_lower_finite[i],
                         s.path_upper_finite[i],
                         Target::Path(i),
+                        n_variables + i,
                     )
                 } else {
                     (
                         s.terminal_lower_finite[j],
                         s.terminal_upper_finite[j],
                         Target::Terminal(j),
+                        n_variables + d.horizon * d.ng + j,
                     )
                 };
                 if lo || hi {
@@ -221,6 +241,9 @@ impl Rows {
                         subject: Subject::Row(general_target.len()),
                         lower_finite: lo,
                         upper_finite: hi,
+                        row,
+                        lower_soft: s.is_soft(row, false),
+                        upper_soft: s.is_soft(row, true),
                     });
                     general_target.push(t);
                     coefficients_len += n;
@@ -274,6 +297,7 @@ impl Rows {
             dlambda: per_side(),
             inv_s: per_side(),
             step_limit: 1.0,
+            soft: SoftSides::new(s.soft_sides()),
         }
     }
 
@@ -301,6 +325,7 @@ impl Rows {
             }
         }
         let (mut sides, mut equalities) = (0, 0);
+        self.soft.count = 0;
         for pass_box in [true, false] {
             for c in &self.candidates {
                 let (subject, lo, hi) = match c.subject {
@@ -316,16 +341,25 @@ impl Rows {
                 if matches!(c.subject, Subject::Variable(_)) != pass_box {
                     continue;
                 }
-                if c.lower_finite && c.upper_finite && lo == hi {
+                let soft = c.lower_soft || c.upper_soft;
+                if c.lower_finite && c.upper_finite && lo == hi && !soft {
                     self.equality_subject[equalities] = subject;
                     self.equality_value[equalities] = lo;
                     equalities += 1;
                     continue;
                 }
-                for (finite, sign, bound) in
-                    [(c.upper_finite, 1.0, hi), (c.lower_finite, -1.0, -lo)]
-                {
-                    if finite {
+                for (finite, sign, bound, soft) in [
+                    (c.upper_finite, 1.0, hi, c.upper_soft),
+                    (c.lower_finite, -1.0, -lo, c.lower_soft),
+                ] {
+                    if soft {
+                        let (l1, l2) = if sign > 0.0 {
+                            (data.soft_l1_upper[c.row], data.soft_l2_upper[c.row])
+                        } else {
+                            (data.soft_l1_lower[c.row], data.soft_l2_lower[c.row])
+                        };
+                        self.soft.push(subject, sign, bound, l1, l2);
+                    } else if finite {
                         self.side_subject[sides] = subject;
                         self.side_sign[sides] = sign;
                         self.side_bound[sides] = bound;
@@ -336,15 +370,35 @@ impl Rows {
             if pass_box {
                 self.box_sides = sides;
                 self.box_equalities = equalities;
+                self.soft.boxes = self.soft.count;
             }
         }
         self.sides = sides;
         self.equalities = equalities;
     }
 
-    /// Number of inequality sides.
+    /// Number of inequality sides, hard and soft.
     pub fn sides(&self) -> usize {
-        self.sides
+        self.sides + self.soft.count
+    }
+
+    /// Number of complementarity pairs: one per hard side, two per soft side.
+    pub fn pairs(&self) -> usize {
+        self.sides + self.soft.pairs()
+    }
+
+    /// `‖z‖∞` of the soft sides (the scale of their slacks' stationarity).
+    pub fn soft_weight_scale(&self) -> f64 {
+        self.soft.weight_norm()
+    }
+
+    /// Whether every soft weight is finite and non-negative.
+    pub fn soft_weights_valid(&self) -> bool {
+        let m = self.soft.count;
+        self.soft.l1[..m]
+            .iter()
+            .chain(&self.soft.l2[..m])
+            .all(|w| w.is_finite() && *w >= 0.0)
     }
 
     /// Sets the dual regularisation `δ` of the equality rows.
@@ -356,6 +410,7 @@ impl Rows {
     pub fn rhs_scale(&self) -> f64 {
         1.0 + norm_inf(&self.side_bound[..self.sides])
             .max(norm_inf(&self.equality_value[..self.equalities]))
+            .max(self.soft.rhs_norm())
     }
 
     /// `out_g = a_gᵀ y_k` for every general row.
@@ -400,6 +455,7 @@ impl Rows {
         self.s[..m].fill(1.0);
         self.lambda[..m].fill(1.0);
         self.eta.fill(0.0);
+        self.soft.unit_start();
     }
 
     /// After the least-squares solve: `η ← Δη`, and `s = b − σaᵀy`, `λ = −s`, each shifted
@@ -413,6 +469,8 @@ impl Rows {
             self.s[i] = s;
             self.lambda[i] = -s;
         }
+        self.soft
+            .finish_start(|part, subject| if part == 0 { y[subject] } else { value[subject] });
         self.value = value;
         let e = self.equalities;
         self.eta[..e].copy_from_slice(&self.deta[..e]);
@@ -481,6 +539,10 @@ impl Rows {
             self.s[i] = slack;
             self.lambda[i] = guess.max(floor * floor / slack);
         }
+        informative |= self.soft.warm_start(
+            |part, subject| if part == 0 { bounds[subject] } else { general(subject) },
+            floor,
+        );
         informative
     }
 
@@ -542,25 +604,45 @@ impl Rows {
                 (r_max, r_nan) = max_abs(r_max, r_nan, r);
             }
         }
+        let soft = if self.soft.count > 0 {
+            self.soft
+                .residuals([y, &value], [r_d, &mut self.multiplier])
+        } else {
+            Default::default()
+        };
         self.value = value;
         self.add_transpose(&self.multiplier, r_d);
+        let pairs = m + self.soft.pairs();
         RowResiduals {
-            sides: if r_nan { f64::NAN } else { r_max },
+            sides: if r_nan { f64::NAN } else { r_max.max(soft.primal) },
             equalities: norm_inf(&self.r_q[..e]),
-            mu: if m == 0 { 0.0 } else { sum / m as f64 },
+            mu: if pairs == 0 {
+                0.0
+            } else {
+                (sum + soft.complementarity) / pairs as f64
+            },
             // A separate pass: over a contiguous slice the maximum vectorises, which
             // costs less than one more step per side in the loop above.
-            multiplier_scale: norm_inf(&self.lambda[..m]).max(norm_inf(&self.eta[..e])),
+            multiplier_scale: norm_inf(&self.lambda[..m])
+                .max(norm_inf(&self.eta[..e]))
+                .max(soft.multiplier_scale),
+            soft_dual: soft.dual,
         }
     }
 
-    /// `μ = sᵀλ / m` (zero without sides).
+    /// `μ = (sᵀλ + Σ_soft sλ + tκ) / pairs` (zero without sides).
     pub fn mu(&self) -> f64 {
         let m = self.sides;
-        if m == 0 {
+        let pairs = self.pairs();
+        if pairs == 0 {
             return 0.0;
         }
-        dot(&self.s[..m], &self.lambda[..m]) / m as f64
+        let soft = if self.soft.count > 0 {
+            self.soft.complementarity()
+        } else {
+            0.0
+        };
+        (dot(&self.s[..m], &self.lambda[..m]) + soft) / pairs as f64
     }
 
     /// Sets `r_c = c` on every side (the starting point's right-hand side, after
@@ -568,6 +650,7 @@ impl Rows {
     pub fn set_complementarity(&mut self, c: f64) {
         let m = self.sides;
         self.r_c[..m].fill(c);
+        self.soft.set_complementarity(c);
     }
 
     /// The weights `w` and `1/s` (for [`Step::Factorize`]) and the gradient terms `γ` of
@@ -641,6 +724,13 @@ impl Rows {
                 gradient[subject[i]] += sign[i] * (lambda[i] * r_i[i] - rc) * inv;
             }
         }
+        if self.soft.count > 0 {
+            self.soft.eliminate::<FACTORIZE>(
+                sigma_mu,
+                [&mut self.box_weight, &mut self.weight],
+                [q, &mut self.gradient],
+            );
+        }
         self.add_transpose(&self.gradient, q);
     }
 
@@ -712,6 +802,11 @@ impl Rows {
                 }
             }
         }
+        if self.soft.count > 0 {
+            let mut alpha = (alpha_s, alpha_l);
+            self.soft.recover([dy, &step_value], &mut alpha);
+            (alpha_s, alpha_l) = alpha;
+        }
         self.step_limit = if alpha_l < alpha_s { alpha_l } else { alpha_s };
         let (e, eb) = (self.equalities, self.box_equalities);
         let w_eq = self.equality_weight;
@@ -734,7 +829,8 @@ impl Rows {
     /// `μ` after a step of length `alpha` along the current directions.
     pub fn mu_after(&self, alpha: f64) -> f64 {
         let m = self.sides;
-        if m == 0 {
+        let pairs = self.pairs();
+        if pairs == 0 {
             return 0.0;
         }
         let (s, l, ds, dl) = (
@@ -747,7 +843,10 @@ impl Rows {
         for i in 0..m {
             sum += (s[i] + alpha * ds[i]) * (l[i] + alpha * dl[i]);
         }
-        sum / m as f64
+        if self.soft.count > 0 {
+            sum += self.soft.complementarity_after(alpha);
+        }
+        sum / pairs as f64
     }
 
     /// `s, λ, η += α (Δs, Δλ, Δη)`.
@@ -756,6 +855,7 @@ impl Rows {
         axpy(alpha, &self.ds[..m], &mut self.s[..m]);
         axpy(alpha, &self.dlambda[..m], &mut self.lambda[..m]);
         axpy(alpha, &self.deta[..e], &mut self.eta[..e]);
+        self.soft.take_step(alpha);
     }
 
     /// Whether every multiplier is finite.
@@ -764,6 +864,7 @@ impl Rows {
             .iter()
             .chain(&self.eta[..self.equalities])
             .all(|v| v.is_finite())
+            && self.soft.finite()
     }
 
     /// `bᵀλ + eᵀη`, the rows' part of a Farkas certificate's value.
@@ -773,6 +874,7 @@ impl Rows {
                 &self.equality_value[..self.equalities],
                 &self.eta[..self.equalities],
             )
+            + self.soft.farkas_value()
     }
 
     /// Writes the signed multipliers `Σ σλ + η` of every row into the solution's bound,
@@ -799,5 +901,12 @@ impl Rows {
                 general(subject, v);
             }
         }
+        self.soft.output(|part, subject, v| {
+            if part == 0 {
+                bounds[subject] += v;
+            } else {
+                general(subject, v);
+            }
+        });
     }
 }

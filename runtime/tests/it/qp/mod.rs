@@ -7,3 +7,5 @@ mod fixed_bounds;
 mod linear_quadratic;
 #[cfg(feature = "clarabel")]
 mod reduced_hessian;
+#[cfg(feature = "clarabel")]
+mod soft;
