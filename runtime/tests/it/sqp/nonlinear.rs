@@ -18,7 +18,10 @@
 use crate::fixtures::generic::Generic;
 use crate::fixtures::{Holonomic, Tracking};
 use nalgebra::DVector;
-use nmpc_runtime::{ClarabelQp, Model, Ocp, QpSolver, RiccatiQp, SolveStatus, Sqp, SqpSettings};
+use nmpc_runtime::{
+    BoundKind, ClarabelQp, Model, Ocp, QpSolver, RiccatiQp, SoftWeights, SolveStatus, Sqp,
+    SqpSettings,
+};
 use num_dual::{hessian, jacobian, Dual2DVec64, DualDVec64};
 
 const N: usize = 5;
@@ -258,6 +261,75 @@ fn manufactured_optimum<Q: QpSolver>() {
     }
     assert!((mu.terminal()[0] - s.terminal).abs() < 1e-6);
     assert!(sol.residuals.stationarity < 1e-6 && sol.residuals.complementarity < 1e-6);
+}
+
+/// Exact penalty: with every state bound, path and terminal constraint soft, ℓ1 weights
+/// above the largest multiplier of the hard problem (and any quadratic weight) leave the
+/// manufactured optimum, its active set and its multipliers unchanged, in both backends.
+#[test]
+fn exact_soft_penalty_keeps_the_manufactured_optimum() {
+    for l2 in [0.0, 10.0] {
+        exact_penalty::<ClarabelQp>(l2);
+        exact_penalty::<RiccatiQp>(l2);
+    }
+}
+
+fn exact_penalty<Q: QpSolver>(l2: f64) {
+    let mut s = manufacture();
+    let largest = s
+        .path
+        .iter()
+        .flatten()
+        .chain(s.bounds.iter().flatten())
+        .chain([&s.terminal])
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let z = 2.0 * largest + 1.0;
+    s.ocp
+        .set_soft(BoundKind::State, &SoftWeights::uniform(3, z, l2))
+        .unwrap();
+    s.ocp
+        .set_soft(BoundKind::Path, &SoftWeights::uniform(6, z, l2))
+        .unwrap();
+    s.ocp
+        .set_soft(BoundKind::Terminal, &SoftWeights::uniform(1, z, l2))
+        .unwrap();
+    let mut sqp =
+        Sqp::<_, Q>::with_qp_settings(s.ocp, SqpSettings::default(), Default::default()).unwrap();
+    let sol = sqp.solve(&s.x[0]).unwrap();
+    assert_eq!(sol.status, SolveStatus::Solved, "{:?}", sol.residuals);
+    assert!(sol.max_violation < 1e-7, "{}", sol.max_violation);
+    assert!(sol.violations().is_empty());
+    for k in 0..=N {
+        for i in 0..3 {
+            assert!((sol.x(k)[i] - s.x[k][i]).abs() < 1e-7, "x_{k}[{i}]");
+        }
+    }
+    for k in 0..N {
+        for i in 0..3 {
+            assert!((sol.u(k)[i] - s.u[k][i]).abs() < 1e-7, "u_{k}[{i}]");
+        }
+    }
+    let mu = &sol.multipliers;
+    for k in 0..N {
+        for j in 0..6 {
+            assert!((mu.path(k)[j] - s.path[k][j]).abs() < 1e-6, "ν_path,{k}[{j}]");
+        }
+    }
+    for k in 1..=N {
+        for i in 0..3 {
+            assert!((mu.state_bounds(k)[i] - s.bounds[k][i]).abs() < 1e-6, "ν_x,{k}[{i}]");
+        }
+    }
+    assert!((mu.terminal()[0] - s.terminal).abs() < 1e-6);
+    // The objective includes no penalty: nothing is violated.
+    let mut hard = manufacture();
+    let mut sqp = Sqp::new(
+        core::mem::replace(&mut hard.ocp, Ocp::new(Tracking::new(), N).unwrap()),
+        SqpSettings::default(),
+    )
+    .unwrap();
+    let hard_objective = sqp.solve(&s.x[0]).unwrap().objective;
+    assert!((sol.objective - hard_objective).abs() < 1e-8 * (1.0 + hard_objective.abs()));
 }
 
 #[test]
