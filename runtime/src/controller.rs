@@ -19,7 +19,7 @@ use core::fmt;
 use core::time::Duration;
 
 use crate::model::{Model, TimeDomain};
-use crate::ocp::{BoundKind, Ocp, OcpError};
+use crate::ocp::{BoundKind, Ocp, OcpError, SoftWeights};
 use crate::qp::QpSolver;
 use crate::solution::{KktResiduals, SolveError, SolveStatus};
 use crate::sqp::{SetupError, Sqp, SqpSettings};
@@ -83,12 +83,35 @@ impl Bounds {
     }
 }
 
+/// The soft constraints of a [`ControllerConfig`] (`[soft.state]`, `[soft.path]`,
+/// `[soft.terminal]`): per kind the [`SoftWeights`] of its constraints, the same on every
+/// stage; an absent kind stays hard. Control bounds are always hard.
+///
+/// ```toml
+/// [soft.state]            # x_1 … x_N may leave their bounds, at a price
+/// l1_lower = [100.0, 100.0, inf]
+/// l1_upper = [100.0, 100.0, inf]
+/// l2_lower = [10.0, 10.0, inf]
+/// l2_upper = [10.0, 10.0, inf]
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct SoftConstraints {
+    /// Weights of the state bounds (`NX` per vector).
+    pub state: Option<SoftWeights>,
+    /// Weights of the path constraints (`NG`).
+    pub path: Option<SoftWeights>,
+    /// Weights of the terminal constraints (`NGT`).
+    pub terminal: Option<SoftWeights>,
+}
+
 /// Everything a [`Controller`] is built from. Lengths are checked against the model by
 /// [`Controller::new`] ([`OcpError`] names the offender).
 ///
 /// With the `serde` feature it reads a TOML (or JSON, …) document of these keys: `horizon`
 /// and `dt` required, `params`, `[bounds]` and `[solver]` (see [`SqpSettings`]) optional,
-/// unknown keys refused.
+/// `[soft]` (see [`SoftConstraints`]) optional, unknown keys refused.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
@@ -107,6 +130,9 @@ pub struct ControllerConfig {
     /// SQP settings.
     #[cfg_attr(feature = "serde", serde(default))]
     pub solver: SqpSettings,
+    /// Soft constraints (none by default: every constraint hard).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub soft: SoftConstraints,
 }
 
 impl ControllerConfig {
@@ -118,6 +144,7 @@ impl ControllerConfig {
             params: None,
             bounds: Bounds::default(),
             solver: SqpSettings::default(),
+            soft: SoftConstraints::default(),
         }
     }
 
@@ -131,6 +158,15 @@ impl ControllerConfig {
             .terminal_bounds(&tl, &tu)?;
         if let Some(p) = &self.params {
             ocp = ocp.params(p)?;
+        }
+        for (kind, weights) in [
+            (BoundKind::State, &self.soft.state),
+            (BoundKind::Path, &self.soft.path),
+            (BoundKind::Terminal, &self.soft.terminal),
+        ] {
+            if let Some(w) = weights {
+                ocp = ocp.soft(kind, w)?;
+            }
         }
         if !matches!(M::TIME_DOMAIN, TimeDomain::Discrete) {
             ocp = ocp.dt(self.dt)?;
@@ -336,6 +372,17 @@ impl<M: Model, Q: QpSolver> Controller<M, Q> {
         upper: &[f64],
     ) -> Result<(), ControllerError> {
         Ok(self.sqp.set_bounds(kind, lower, upper)?)
+    }
+
+    /// Replaces the soft-constraint weights of the `kind` constraints for the next steps
+    /// (see [`Sqp::set_soft`]: which sides are soft is fixed when the controller is
+    /// built); allocation-free. On `Err` nothing changes.
+    pub fn set_soft(
+        &mut self,
+        kind: BoundKind,
+        weights: &SoftWeights,
+    ) -> Result<(), ControllerError> {
+        Ok(self.sqp.set_soft(kind, weights)?)
     }
 
     /// Forgets the previous solution: the next step starts cold.

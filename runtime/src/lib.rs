@@ -89,7 +89,9 @@ pub mod sqp;
 pub use closed_loop::{
     simulate, simulate_with_plant, simulate_with_update, ClosedLoopRecord, Simulation, StopReason,
 };
-pub use controller::{Bounds, Controller, ControllerConfig, ControllerError, StepReport};
+pub use controller::{
+    Bounds, Controller, ControllerConfig, ControllerError, SoftConstraints, StepReport,
+};
 pub use layout::OcpDims;
 pub use model::{
     CodegenReport, KernelReport, Model, SimplificationBudget, Sparsity, StageDerivatives,

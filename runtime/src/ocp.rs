@@ -180,7 +180,10 @@ impl fmt::Display for OcpError {
                  side needs one positive weight"
             ),
             OcpError::SoftControlBounds => {
-                write!(f, "control bounds cannot be soft (they are actuator limits)")
+                write!(
+                    f,
+                    "control bounds cannot be soft (they are actuator limits)"
+                )
             }
             OcpError::BoundStructure { what, index } => write!(
                 f,

@@ -429,6 +429,7 @@ pub fn controller_rs(i: &Inputs<'_>) -> String {
                     terminal_upper: #terminal_upper,
                 },
                 solver: #solver,
+                soft: Default::default(),
             }
         }
 

@@ -335,15 +335,13 @@ impl QpSolver for ClarabelQp {
         let mut row = n_eq;
         // Soft sides in row order; slack `j` is variable `n + j`.
         let mut soft: Vec<(usize, bool)> = Vec::new();
-        let mut slack = |a_entries: &mut Vec<(usize, usize, Value)>,
-                         qp_row: usize,
-                         upper: bool,
-                         row: usize| {
-            if s.is_soft(qp_row, upper) {
-                a_entries.push((row, n + soft.len(), Value::Constant(-1.0)));
-                soft.push((qp_row, upper));
-            }
-        };
+        let mut slack =
+            |a_entries: &mut Vec<(usize, usize, Value)>, qp_row: usize, upper: bool, row: usize| {
+                if s.is_soft(qp_row, upper) {
+                    a_entries.push((row, n + soft.len(), Value::Constant(-1.0)));
+                    soft.push((qp_row, upper));
+                }
+            };
         let mut push_bound = |i: usize, upper: bool, row: &mut usize| {
             let sign = if upper { 1.0 } else { -1.0 };
             slack(&mut a_entries, i, upper, *row);

@@ -29,7 +29,13 @@ use super::iterate::{Bounds, Iterate};
 /// Calls `f(row, value, lower, upper)` for every constraint row ([`OcpDims::n_rows`]):
 /// the variables, the path constraints, the terminal constraints.
 #[inline]
-fn for_each_row(d: &OcpDims, w: &[f64], v: &Values, b: &Bounds, mut f: impl FnMut(usize, f64, f64, f64)) {
+fn for_each_row(
+    d: &OcpDims,
+    w: &[f64],
+    v: &Values,
+    b: &Bounds,
+    mut f: impl FnMut(usize, f64, f64, f64),
+) {
     let n = w.len();
     for (i, ((x, lo), hi)) in w.iter().zip(&b.lower).zip(&b.upper).enumerate() {
         f(i, *x, *lo, *hi);
@@ -119,7 +125,9 @@ pub fn soft_slope(d: &OcpDims, w: &[f64], step: &[f64], lin: &Linearization, b: 
         if !(b.is_soft(row, false) || b.is_soft(row, true)) {
             continue;
         }
-        let dg: f64 = (0..d.nx).map(|c| lin.terminal_jacobian[j + c * ngt] * dx[c]).sum();
+        let dg: f64 = (0..d.nx)
+            .map(|c| lin.terminal_jacobian[j + c * ngt] * dx[c])
+            .sum();
         let g = lin.values.terminal_constraints[j];
         side(row, g, dg, b.terminal_lower[j], b.terminal_upper[j]);
     }

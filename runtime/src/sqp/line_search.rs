@@ -106,8 +106,7 @@ pub fn backtrack<M: Model>(
         clamped_trial(&d, it, qp, bounds, x0, alpha, &mut trial.w);
         if trial.values.evaluate(ocp, &trial.w) {
             let (infeasibility, _) = violation(&d, &trial.w, Some(x0), &trial.values, bounds);
-            let phi_trial =
-                objective(&d, &trial.w, &trial.values, bounds) + *rho * infeasibility;
+            let phi_trial = objective(&d, &trial.w, &trial.values, bounds) + *rho * infeasibility;
             let bound = phi + settings.armijo * alpha * slope + rounding + alpha * qp.gap;
             if phi_trial <= bound {
                 return LineSearch::Accepted(alpha);

@@ -620,6 +620,40 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         Ok(())
     }
 
+    /// Replaces the soft-constraint weights of the `kind` constraints of every stage for
+    /// the next solve ([`Ocp::set_soft`]); allocation-free. Which sides are soft is part of
+    /// the QP's structure, fixed at set-up: the weights may change, but a soft side may not
+    /// become hard or a hard one soft (`Err(OcpError::BoundStructure)`, nothing changes).
+    pub fn set_soft(
+        &mut self,
+        kind: BoundKind,
+        weights: &crate::ocp::SoftWeights,
+    ) -> Result<(), OcpError> {
+        let (what, stages, n) = self.ocp.bound_layout(kind);
+        if kind == BoundKind::Control {
+            return Err(OcpError::SoftControlBounds);
+        }
+        weights.validate("soft-constraint weights", n)?;
+        let soft = |l1: f64, l2: f64| l1.is_finite() && l2.is_finite();
+        for k in stages {
+            let rows = self.ocp.soft_rows(kind, k);
+            for (i, row) in rows.enumerate() {
+                if soft(weights.l1_lower[i], weights.l2_lower[i]) != self.bounds.is_soft(row, false)
+                    || soft(weights.l1_upper[i], weights.l2_upper[i])
+                        != self.bounds.is_soft(row, true)
+                {
+                    return Err(OcpError::BoundStructure { what, index: i });
+                }
+            }
+        }
+        self.ocp.set_soft(kind, weights)?;
+        self.bounds.refresh(&self.ocp);
+        if self.phase == Phase::Prepared {
+            self.phase = Phase::Ready;
+        }
+        Ok(())
+    }
+
     /// Sets the initial guess of the next solve (which then starts cold from it) and of
     /// every [`WarmStart::Cold`] solve: `x` holds `x_0..x_N` (`(N+1)·NX`, `x_0` is
     /// replaced by the measured state), `u` holds `u_0..u_{N−1}`.
@@ -789,7 +823,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         let x0 = with_x0.then_some(&self.x0[..]);
         self.qp_buffers
             .fill(&self.dims, &self.it.w, x0, &self.lin, &self.bounds);
-        self.qp.update(&self.qp_buffers.data(&self.lin, &self.bounds))?;
+        self.qp
+            .update(&self.qp_buffers.data(&self.lin, &self.bounds))?;
         self.qp.warm_start(&QpGuess {
             equality: &self.it.equality,
             bounds: &self.it.bounds,

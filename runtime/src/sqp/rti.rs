@@ -114,8 +114,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
                 if !finite {
                     break 'feedback SolveStatus::NonFiniteModel;
                 }
-                objective =
-                    kkt::objective(&d, &self.it.w, &self.trial.values, &self.bounds);
+                objective = kkt::objective(&d, &self.it.w, &self.trial.values, &self.bounds);
                 SolveStatus::RealTimeIteration
             }
         };

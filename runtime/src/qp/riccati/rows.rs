@@ -469,8 +469,13 @@ impl Rows {
             self.s[i] = s;
             self.lambda[i] = -s;
         }
-        self.soft
-            .finish_start(|part, subject| if part == 0 { y[subject] } else { value[subject] });
+        self.soft.finish_start(|part, subject| {
+            if part == 0 {
+                y[subject]
+            } else {
+                value[subject]
+            }
+        });
         self.value = value;
         let e = self.equalities;
         self.eta[..e].copy_from_slice(&self.deta[..e]);
@@ -540,7 +545,13 @@ impl Rows {
             self.lambda[i] = guess.max(floor * floor / slack);
         }
         informative |= self.soft.warm_start(
-            |part, subject| if part == 0 { bounds[subject] } else { general(subject) },
+            |part, subject| {
+                if part == 0 {
+                    bounds[subject]
+                } else {
+                    general(subject)
+                }
+            },
             floor,
         );
         informative
@@ -614,7 +625,11 @@ impl Rows {
         self.add_transpose(&self.multiplier, r_d);
         let pairs = m + self.soft.pairs();
         RowResiduals {
-            sides: if r_nan { f64::NAN } else { r_max.max(soft.primal) },
+            sides: if r_nan {
+                f64::NAN
+            } else {
+                r_max.max(soft.primal)
+            },
             equalities: norm_inf(&self.r_q[..e]),
             mu: if pairs == 0 {
                 0.0

@@ -208,8 +208,13 @@ impl SoftSides {
         let mut nan = false;
         for ((range, lhs), out) in self.ranges().into_iter().zip(lhs).zip(out) {
             for i in range {
-                let (sign, s, l, t, k) =
-                    (self.sign[i], self.s[i], self.lambda[i], self.t[i], self.kappa[i]);
+                let (sign, s, l, t, k) = (
+                    self.sign[i],
+                    self.s[i],
+                    self.lambda[i],
+                    self.t[i],
+                    self.kappa[i],
+                );
                 let subject = self.subject[i];
                 let ri = sign * lhs[subject] + s - t - self.bound[i];
                 let rt = self.l1[i] + self.l2[i] * t - l - k;
@@ -249,8 +254,7 @@ impl SoftSides {
         weights: [&mut [f64]; 2],
         gradient: [&mut [f64]; 2],
     ) {
-        for ((range, weights), gradient) in self.ranges().into_iter().zip(weights).zip(gradient)
-        {
+        for ((range, weights), gradient) in self.ranges().into_iter().zip(weights).zip(gradient) {
             for i in range {
                 let (s, l, t, k) = (self.s[i], self.lambda[i], self.t[i], self.kappa[i]);
                 let subject = self.subject[i];
@@ -264,7 +268,8 @@ impl SoftSides {
                     self.r_c[i] += self.ds[i] * self.dlambda[i] - sigma_mu;
                     self.r_k[i] += self.dt[i] * self.dkappa[i] - sigma_mu;
                 }
-                let e = self.r_i[i] - self.r_c[i] / l + (self.r_t[i] + self.r_k[i] / t) * self.inv_w[i];
+                let e =
+                    self.r_i[i] - self.r_c[i] / l + (self.r_t[i] + self.r_k[i] / t) * self.inv_w[i];
                 self.e[i] = e;
                 gradient[subject] += self.sign[i] * self.w[i] * e;
             }
@@ -342,7 +347,9 @@ impl SoftSides {
 
     /// `bᵀλ` over the soft sides (their part of a Farkas certificate's value).
     pub fn farkas_value(&self) -> f64 {
-        (0..self.count).map(|i| self.bound[i] * self.lambda[i]).sum()
+        (0..self.count)
+            .map(|i| self.bound[i] * self.lambda[i])
+            .sum()
     }
 
     /// Calls `f(part, subject, σλ)` for every side (the signed multipliers).

@@ -51,8 +51,8 @@ struct Result {
 }
 
 fn solve<Q: QpSolver>(ocp: Ocp<Lq>) -> Result {
-    let mut sqp = Sqp::<_, Q>::with_qp_settings(ocp, SqpSettings::default(), Default::default())
-        .unwrap();
+    let mut sqp =
+        Sqp::<_, Q>::with_qp_settings(ocp, SqpSettings::default(), Default::default()).unwrap();
     let sol = sqp.solve(&X0).unwrap();
     Result {
         status: sol.status,
@@ -74,7 +74,11 @@ fn riccati_and_clarabel_agree_on_a_soft_lq_problem() {
     for s in [&r, &c] {
         assert_eq!(s.status, SolveStatus::Solved);
         assert_eq!(s.iterations, 1, "a convex QP takes one SQP iteration");
-        assert!(s.max_violation > 0.1, "the state set is left: {}", s.max_violation);
+        assert!(
+            s.max_violation > 0.1,
+            "the state set is left: {}",
+            s.max_violation
+        );
     }
     for (i, (a, b)) in r.w.iter().zip(&c.w).enumerate() {
         assert!((a - b).abs() < 1e-7, "w[{i}]: {a} vs {b}");
@@ -99,7 +103,10 @@ fn riccati_and_clarabel_agree_on_a_soft_lq_problem() {
             };
             assert!(nu.abs() <= z + zz * t + 1e-6, "ν_{k}[{i}] = {nu}");
             if t > 1e-6 {
-                assert!((nu.abs() - z - zz * t).abs() < 1e-6, "ν_{k}[{i}] = {nu}, t = {t}");
+                assert!(
+                    (nu.abs() - z - zz * t).abs() < 1e-6,
+                    "ν_{k}[{i}] = {nu}, t = {t}"
+                );
             }
         }
     }

@@ -11,7 +11,8 @@ use std::cell::Cell;
 
 use crate::fixtures::{Holonomic, PathFollowing};
 use nmpc_runtime::{
-    ClarabelQp, Model, Ocp, QpSolver, RiccatiQp, SolveStatus, Sqp, SqpMode, SqpSettings,
+    BoundKind, ClarabelQp, Model, Ocp, QpSolver, RiccatiQp, SoftWeights, SolveStatus, Sqp, SqpMode,
+    SqpSettings,
 };
 
 struct Counting;
@@ -190,4 +191,35 @@ fn a_controller_step_does_not_allocate() {
         x = next;
     }
     assert_eq!(allocations() - before, 0);
+}
+
+#[test]
+fn soft_constraints_do_not_allocate() {
+    // The robot starts outside its soft corridor |x₁|, |x₂| ≤ 0.5: every solve has
+    // violated soft sides, which are reported without allocating.
+    let lim = Holonomic::WHEEL_LIMIT;
+    let model = Holonomic::new(0.1, [1.0; 3], [0.05; 3], 0.127, 0.223, 0.205);
+    for mode in [SqpMode::Full, SqpMode::RealTimeIteration] {
+        let ocp = Ocp::new(model.clone(), 10)
+            .unwrap()
+            .state_bounds(&[-0.5, -0.5, f64::NEG_INFINITY], &[0.5, 0.5, f64::INFINITY])
+            .unwrap()
+            .path_bounds(&[-lim; 4], &[lim; 4])
+            .unwrap()
+            .soft(BoundKind::State, &SoftWeights::uniform(3, 50.0, 5.0))
+            .unwrap()
+            .soft(BoundKind::Path, &SoftWeights::uniform(4, 1e3, 0.0))
+            .unwrap();
+        let settings = SqpSettings {
+            mode,
+            ..SqpSettings::default()
+        };
+        let mut sqp: Sqp<_, RiccatiQp> =
+            Sqp::with_qp_settings(ocp, settings, Default::default()).unwrap();
+        let x0 = [1.0, -0.6, 1.5];
+        assert!(!sqp.solve(&x0).unwrap().violations().is_empty());
+        let (allocs, qps, _) = closed_loop(&mut sqp, &x0, 20);
+        println!("holonomic N = 10, soft bounds, {mode:?}: {allocs} allocations for {qps} QPs");
+        assert_eq!(allocs, 0);
+    }
 }

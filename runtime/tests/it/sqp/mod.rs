@@ -8,4 +8,6 @@ mod closed_loop;
 #[cfg(feature = "clarabel")]
 mod nonlinear;
 #[cfg(feature = "clarabel")]
+mod soft;
+#[cfg(feature = "clarabel")]
 mod statuses;

@@ -312,12 +312,18 @@ fn exact_penalty<Q: QpSolver>(l2: f64) {
     let mu = &sol.multipliers;
     for k in 0..N {
         for j in 0..6 {
-            assert!((mu.path(k)[j] - s.path[k][j]).abs() < 1e-6, "ν_path,{k}[{j}]");
+            assert!(
+                (mu.path(k)[j] - s.path[k][j]).abs() < 1e-6,
+                "ν_path,{k}[{j}]"
+            );
         }
     }
     for k in 1..=N {
         for i in 0..3 {
-            assert!((mu.state_bounds(k)[i] - s.bounds[k][i]).abs() < 1e-6, "ν_x,{k}[{i}]");
+            assert!(
+                (mu.state_bounds(k)[i] - s.bounds[k][i]).abs() < 1e-6,
+                "ν_x,{k}[{i}]"
+            );
         }
     }
     assert!((mu.terminal()[0] - s.terminal).abs() < 1e-6);
