@@ -66,9 +66,11 @@ pub struct SoftSides {
     r_t: Vec<f64>,
     r_c: Vec<f64>,
     r_k: Vec<f64>,
-    /// `w` and `1/W` (set when factorising), `e` (per right-hand side).
+    /// `w`, `1/W`, `1/λ` and `1/t` (set when factorising), `e` (per right-hand side).
     w: Vec<f64>,
     inv_w: Vec<f64>,
+    inv_lambda: Vec<f64>,
+    inv_t: Vec<f64>,
     e: Vec<f64>,
     ds: Vec<f64>,
     dlambda: Vec<f64>,
@@ -111,6 +113,8 @@ impl SoftSides {
             r_k: v(),
             w: v(),
             inv_w: v(),
+            inv_lambda: v(),
+            inv_t: v(),
             e: v(),
             ds: v(),
             dlambda: v(),
@@ -255,23 +259,51 @@ impl SoftSides {
         gradient: [&mut [f64]; 2],
     ) {
         for ((range, weights), gradient) in self.ranges().into_iter().zip(weights).zip(gradient) {
-            for i in range {
-                let (s, l, t, k) = (self.s[i], self.lambda[i], self.t[i], self.kappa[i]);
-                let subject = self.subject[i];
+            // Slices of one length: the compiler drops the per-side bounds checks.
+            let n = range.len();
+            let (subject, sign, l2) = (
+                &self.subject[range.clone()][..n],
+                &self.sign[range.clone()][..n],
+                &self.l2[range.clone()][..n],
+            );
+            let (s, l, t, k) = (
+                &self.s[range.clone()][..n],
+                &self.lambda[range.clone()][..n],
+                &self.t[range.clone()][..n],
+                &self.kappa[range.clone()][..n],
+            );
+            let (r_i, r_t, ds, dl, dt, dk) = (
+                &self.r_i[range.clone()][..n],
+                &self.r_t[range.clone()][..n],
+                &self.ds[range.clone()][..n],
+                &self.dlambda[range.clone()][..n],
+                &self.dt[range.clone()][..n],
+                &self.dkappa[range.clone()][..n],
+            );
+            let (r_c, r_k, w, inv_w, inv_l, inv_t, e) = (
+                &mut self.r_c[range.clone()][..n],
+                &mut self.r_k[range.clone()][..n],
+                &mut self.w[range.clone()][..n],
+                &mut self.inv_w[range.clone()][..n],
+                &mut self.inv_lambda[range.clone()][..n],
+                &mut self.inv_t[range.clone()][..n],
+                &mut self.e[range][..n],
+            );
+            let weights = &mut weights[..gradient.len()];
+            for i in 0..n {
                 if FACTORIZE {
-                    let inv_w = 1.0 / (self.l2[i] + k / t);
-                    let w = 1.0 / (s / l + inv_w);
-                    self.inv_w[i] = inv_w;
-                    self.w[i] = w;
-                    weights[subject] += w;
+                    let (il, it) = (1.0 / l[i], 1.0 / t[i]);
+                    let iw = 1.0 / (l2[i] + k[i] * it);
+                    let wi = 1.0 / (s[i] * il + iw);
+                    (inv_l[i], inv_t[i], inv_w[i], w[i]) = (il, it, iw, wi);
+                    weights[subject[i]] += wi;
                 } else {
-                    self.r_c[i] += self.ds[i] * self.dlambda[i] - sigma_mu;
-                    self.r_k[i] += self.dt[i] * self.dkappa[i] - sigma_mu;
+                    r_c[i] += ds[i] * dl[i] - sigma_mu;
+                    r_k[i] += dt[i] * dk[i] - sigma_mu;
                 }
-                let e =
-                    self.r_i[i] - self.r_c[i] / l + (self.r_t[i] + self.r_k[i] / t) * self.inv_w[i];
-                self.e[i] = e;
-                gradient[subject] += self.sign[i] * self.w[i] * e;
+                let ei = r_i[i] - r_c[i] * inv_l[i] + (r_t[i] + r_k[i] * inv_t[i]) * inv_w[i];
+                e[i] = ei;
+                gradient[subject[i]] += sign[i] * w[i] * ei;
             }
         }
     }
@@ -279,28 +311,51 @@ impl SoftSides {
     /// The directions from `lhs[part] = aᵀΔy`, and the step limit `(α_primal, α_dual)` in
     /// the running minima `alpha`.
     pub fn recover(&mut self, lhs: [&[f64]; 2], alpha: &mut (f64, f64)) {
+        // As for a hard side: only where the full step leaves the orthant.
+        #[inline(always)]
+        fn limit(x: f64, dx: f64, alpha: &mut f64) {
+            if x + dx < 0.0 && x + *alpha * dx < 0.0 {
+                *alpha = -x / dx;
+            }
+        }
         for (range, lhs) in self.ranges().into_iter().zip(lhs) {
-            for i in range {
-                let (s, l, t, k) = (self.s[i], self.lambda[i], self.t[i], self.kappa[i]);
-                let a = self.sign[i] * lhs[self.subject[i]];
-                let dl = self.w[i] * (a + self.e[i]);
-                let dt = (dl - self.r_t[i] - self.r_k[i] / t) * self.inv_w[i];
-                let ds = -self.r_i[i] - a + dt;
-                let dk = -(self.r_k[i] + k * dt) / t;
-                self.ds[i] = ds;
-                self.dlambda[i] = dl;
-                self.dt[i] = dt;
-                self.dkappa[i] = dk;
-                // As for a hard side: only where the full step leaves the orthant.
-                let limit = |x: f64, dx: f64, alpha: &mut f64| {
-                    if x + dx < 0.0 && x + *alpha * dx < 0.0 {
-                        *alpha = -x / dx;
-                    }
-                };
-                limit(s, ds, &mut alpha.0);
-                limit(t, dt, &mut alpha.0);
-                limit(l, dl, &mut alpha.1);
-                limit(k, dk, &mut alpha.1);
+            let n = range.len();
+            let (subject, sign) = (
+                &self.subject[range.clone()][..n],
+                &self.sign[range.clone()][..n],
+            );
+            let (s, l, t, k) = (
+                &self.s[range.clone()][..n],
+                &self.lambda[range.clone()][..n],
+                &self.t[range.clone()][..n],
+                &self.kappa[range.clone()][..n],
+            );
+            let (r_i, r_t, r_k, w, inv_w, inv_t, e) = (
+                &self.r_i[range.clone()][..n],
+                &self.r_t[range.clone()][..n],
+                &self.r_k[range.clone()][..n],
+                &self.w[range.clone()][..n],
+                &self.inv_w[range.clone()][..n],
+                &self.inv_t[range.clone()][..n],
+                &self.e[range.clone()][..n],
+            );
+            let (ds_out, dl_out, dt_out, dk_out) = (
+                &mut self.ds[range.clone()][..n],
+                &mut self.dlambda[range.clone()][..n],
+                &mut self.dt[range.clone()][..n],
+                &mut self.dkappa[range][..n],
+            );
+            for i in 0..n {
+                let a = sign[i] * lhs[subject[i]];
+                let dl = w[i] * (a + e[i]);
+                let dt = (dl - r_t[i] - r_k[i] * inv_t[i]) * inv_w[i];
+                let ds = -r_i[i] - a + dt;
+                let dk = -(r_k[i] + k[i] * dt) * inv_t[i];
+                (ds_out[i], dl_out[i], dt_out[i], dk_out[i]) = (ds, dl, dt, dk);
+                limit(s[i], ds, &mut alpha.0);
+                limit(t[i], dt, &mut alpha.0);
+                limit(l[i], dl, &mut alpha.1);
+                limit(k[i], dk, &mut alpha.1);
             }
         }
     }
