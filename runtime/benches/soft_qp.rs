@@ -151,7 +151,7 @@ impl Qp {
 
 /// The three cases: `(name, initial state, soft)`.
 fn cases() -> [(&'static str, [f64; NX], bool); 3] {
-    let inside = [0.9, -0.8, 0.7, -0.6, 0.9, 0.5];
+    let inside = [0.98, -0.95, 0.5, -0.4, 0.7, 0.3];
     let outside = [1.6, -1.5, 0.7, -0.6, 1.4, 0.5];
     [
         ("hard", inside, false),
@@ -173,16 +173,36 @@ fn report() {
         let (mut b, mut out) = backend(&qp);
         let status = b.solve(None, &mut out);
         assert_eq!(status, QpStatus::Solved, "{name}");
+        // State sides at (hard) or at or beyond (soft) their bound at the solution.
+        let nz = NX + NU;
+        let active = (NX..out.step.len())
+            .filter(|&i| i % nz < NX && out.step[i].abs() >= 1.0 - 1e-6)
+            .count();
         println!(
-            "{name}: {status:?} in {} interior-point iterations",
+            "{name}: {status:?} in {} interior-point iterations; {active} states at or \
+             beyond their bounds",
             out.iterations
         );
+        let largest = out.bounds.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut c =
+            nmpc_runtime::ClarabelQp::new(&qp.structure, &qp.data(), &Default::default()).unwrap();
+        let mut oracle = QpSolution::new(&qp.structure.dims);
+        let cs = c.solve(None, &mut oracle);
+        let diff = out
+            .step
+            .iter()
+            .zip(&oracle.step)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        println!("  largest bound multiplier {largest:.3e}; clarabel {cs:?}, max |Δw| difference {diff:.1e}");
         steps.push(out.step.clone());
     }
     let diff = steps[0]
         .iter()
         .zip(&steps[1])
         .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    // The backend's tolerances are on the complementarity `μ` (and relative residuals):
+    // a weakly active side (small `λ`) keeps a slack of about `μ/λ`, so steps agree with
+    // each other and with clarabel to about 10⁻⁴ here, not to 10⁻⁹.
     println!("hard vs soft (exact penalty): max |Δw| difference {diff:.1e}");
 }
 
@@ -216,11 +236,12 @@ fn main() {
         let qp = Qp::new(x0, soft);
         let (mut b, mut out) = backend(&qp);
         let mut iterations = 0;
+        let mut status = QpStatus::Failed;
         for _ in 0..200 {
-            b.solve(None, &mut out);
+            status = b.solve(None, &mut out);
             iterations += out.iterations;
         }
-        println!("{name}: 200 solves, {iterations} interior-point iterations");
+        println!("{name}: 200 solves ({status:?}), {iterations} interior-point iterations");
         return;
     }
     benches();

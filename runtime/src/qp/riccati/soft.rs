@@ -163,13 +163,17 @@ impl SoftSides {
     }
 
     /// After the least-squares solve, with `lhs(i) = aᵀy` of side `i`: with the violation
-    /// `v = σaᵀy − b`, `t = max(v, 0) + 1`, `s = t − v` (so `r_i = 0`, both at least 1) and
-    /// `λ = κ = max(1, ½(z + Z t))` (about centred on `r_t = 0`).
+    /// `v = σaᵀy − b`, `t = max(v, 0) + 0.1`, `s = t − v` (so `r_i = 0`, both at least
+    /// 0.1) and `λ = κ = max(1, ½(z + Z t))` (about centred on `r_t = 0`). On the
+    /// benchmark QP (`benches/soft_qp.rs`, cold starts) the offset 0.1 instead of 1 took
+    /// 6 instead of 9 interior-point iterations with every side satisfied, 11 instead of
+    /// 13 with sides violated (0.01: the same as 0.1); `λ = 1, κ = z + Z t − 1` took 17
+    /// and 16, `λ = κ = √(½(z + Zt))` 23 and 20.
     pub fn finish_start(&mut self, lhs: impl Fn(usize, usize) -> f64) {
         for (part, range) in self.ranges().into_iter().enumerate() {
             for i in range {
                 let v = self.sign[i] * lhs(part, self.subject[i]) - self.bound[i];
-                let t = v.max(0.0) + 1.0;
+                let t = v.max(0.0) + 0.1;
                 self.t[i] = t;
                 self.s[i] = t - v;
                 let l = (0.5 * (self.l1[i] + self.l2[i] * t)).max(1.0);
