@@ -49,6 +49,8 @@ pub struct OwnedQp {
     terminal_jacobian: Vec<f64>,
     terminal_lower: Vec<f64>,
     terminal_upper: Vec<f64>,
+    /// The soft-constraint weights per constraint row (`ocp.soft_weights()`).
+    soft: [Vec<f64>; 4],
 }
 
 impl OwnedQp {
@@ -67,6 +69,10 @@ impl OwnedQp {
             terminal_jacobian: &self.terminal_jacobian,
             terminal_lower: &self.terminal_lower,
             terminal_upper: &self.terminal_upper,
+            soft_l1_lower: &self.soft[0],
+            soft_l1_upper: &self.soft[1],
+            soft_l2_lower: &self.soft[2],
+            soft_l2_upper: &self.soft[3],
         }
     }
 
@@ -332,6 +338,14 @@ pub fn first_qp<M: Model, Q: QpSolver>(
         path_upper_finite: finite(&path_upper),
         terminal_lower_finite: finite(terminal_lo),
         terminal_upper_finite: finite(terminal_hi),
+        soft_lower: ocp.soft_weights()[0]
+            .iter()
+            .map(|w| w.is_finite())
+            .collect(),
+        soft_upper: ocp.soft_weights()[1]
+            .iter()
+            .map(|w| w.is_finite())
+            .collect(),
     };
     OwnedQp {
         structure,
@@ -347,5 +361,6 @@ pub fn first_qp<M: Model, Q: QpSolver>(
         terminal_lower: relative(terminal_lo, &terminal_constraints),
         terminal_upper: relative(terminal_hi, &terminal_constraints),
         path_jacobian,
+        soft: ocp.soft_weights().map(<[f64]>::to_vec),
     }
 }

@@ -408,7 +408,6 @@ impl QpSolver for ClarabelQp {
                 row += 1;
             }
         }
-        drop(slack);
         let n_soft = soft.len();
         for (j, &(qp_row, upper)) in soft.iter().enumerate() {
             a_entries.push((row, n + j, Value::Constant(-1.0)));

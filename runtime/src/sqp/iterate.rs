@@ -58,6 +58,8 @@ pub struct Bounds {
     pub hard_lower: Vec<f64>,
     /// The hard upper variable bounds.
     pub hard_upper: Vec<f64>,
+    /// Whether any side is soft (the penalty's terms are skipped otherwise).
+    pub any_soft: bool,
 }
 
 impl Bounds {
@@ -86,6 +88,7 @@ impl Bounds {
             terminal_lower: tl.to_vec(),
             terminal_upper: tu.to_vec(),
             soft: ocp.soft_weights().map(<[f64]>::to_vec),
+            any_soft: false,
         };
         b.harden();
         b
@@ -93,6 +96,7 @@ impl Bounds {
 
     /// `hard_lower`, `hard_upper` from the bounds and the soft sides.
     fn harden(&mut self) {
+        self.any_soft = self.soft[..2].iter().flatten().any(|w| w.is_finite());
         for i in 0..self.lower.len() {
             self.hard_lower[i] = if self.soft[0][i].is_finite() {
                 f64::NEG_INFINITY

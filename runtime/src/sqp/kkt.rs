@@ -65,6 +65,9 @@ fn penalty(b: &Bounds, row: usize, upper: bool, t: f64) -> f64 {
 /// The soft penalty `P(w) = Σ_soft z_i t_i + ½ Z_i t_i²`, `t_i = max(0, violation_i)`.
 pub fn soft_penalty(d: &OcpDims, w: &[f64], v: &Values, b: &Bounds) -> f64 {
     let mut p = 0.0;
+    if !b.any_soft {
+        return p;
+    }
     for_each_row(d, w, v, b, |row, x, lo, hi| {
         if b.is_soft(row, false) && lo.is_finite() {
             p += penalty(b, row, false, (lo - x).max(0.0));
@@ -90,6 +93,9 @@ pub fn soft_slope(d: &OcpDims, w: &[f64], step: &[f64], lin: &Linearization, b: 
     let (nz, ng, ngt) = (d.nz(), d.ng, d.ngt);
     let n = w.len();
     let mut slope = 0.0;
+    if !b.any_soft {
+        return slope;
+    }
     let mut side = |row: usize, x: f64, dx: f64, lo: f64, hi: f64| {
         if b.is_soft(row, false) && lo.is_finite() {
             slope += penalty(b, row, false, (lo - x - dx).max(0.0))
@@ -292,7 +298,7 @@ pub fn violations(
             (BoundKind::Terminal, 0, row - n - np)
         };
         for (side, amount, upper) in [(Side::Lower, lo - x, false), (Side::Upper, x - hi, true)] {
-            if !(amount > 0.0) {
+            if amount.is_nan() || amount <= 0.0 {
                 continue;
             }
             largest = largest.max(amount);

@@ -930,6 +930,7 @@ mod tests {
             hard_lower: lower.clone(),
             hard_upper: upper.clone(),
             soft: core::array::from_fn(|_| vec![f64::INFINITY; n]),
+            any_soft: false,
             lower,
             upper,
             path_lower: Vec::new(),
