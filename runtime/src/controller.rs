@@ -182,7 +182,8 @@ pub struct StepReport {
     /// mode, [`SolveStatus::RealTimeIteration`]) certify the control; on any other status
     /// it is the first control of the solver's last accepted iterate.
     pub status: SolveStatus,
-    /// The value function `V_N(x̂)` (the objective at the returned iterate).
+    /// The value function `V_N(x̂)` (the objective at the returned iterate, with the soft
+    /// penalty).
     pub objective: f64,
     /// SQP iterations.
     pub iterations: usize,
@@ -192,6 +193,10 @@ pub struct StepReport {
     pub residuals: KktResiduals,
     /// Wall-clock time of the solve.
     pub solve_time: Duration,
+    /// The largest violation of a bound or constraint side at the returned iterate (see
+    /// [`crate::Solution::max_violation`]; with soft constraints a solved step may violate
+    /// soft sides, [`crate::Solution::violations`] of [`Controller::solver`] lists them).
+    pub max_violation: f64,
 }
 
 /// Invalid set-up or input. A solve that does not converge is not an error: see
@@ -359,6 +364,7 @@ impl<M: Model, Q: QpSolver> Controller<M, Q> {
             qp_iterations: sol.qp_iterations,
             residuals: sol.residuals,
             solve_time: sol.timing.total,
+            max_violation: sol.max_violation,
         })
     }
 

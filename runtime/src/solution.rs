@@ -149,11 +149,14 @@ impl core::error::Error for SolveError {}
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct KktResiduals {
     /// `‖∇_w L‖∞` over every variable except `x_0` (whose multiplier `λ_0` is defined
-    /// by its stationarity).
+    /// by its stationarity), and for each soft side how far its multiplier exceeds its
+    /// cap, `max(0, |ν| − z − Z t)`.
     pub stationarity: f64,
-    /// Largest violation of the initial condition, the dynamics, bounds and constraints.
+    /// Largest violation of the initial condition, the dynamics, and the hard bounds and
+    /// constraints (a soft side may be violated: see [`Solution::violations`]).
     pub primal_feasibility: f64,
-    /// `max_i |ν_i| · |slack of the side ν_i belongs to|`.
+    /// `max_i |ν_i| · |slack of the side ν_i belongs to|`; for a soft side the slack of
+    /// the softened side and `κ t` (see `sqp::kkt`).
     pub complementarity: f64,
 }
 
@@ -256,7 +259,8 @@ impl<'a> Multipliers<'a> {
 pub struct Solution<'a> {
     /// How the solve ended.
     pub status: SolveStatus,
-    /// `Σ_{k=0}^{N−1} ℓ(x_k, u_k, p_k) + F(x_N, p_N)` at the returned iterate: the value
+    /// `Σ_{k=0}^{N−1} ℓ(x_k, u_k, p_k) + F(x_N, p_N)` at the returned iterate, plus the
+    /// penalty `Σ z t + ½ Z t²` of the violated soft sides (see [`crate::ocp`]): the value
     /// function `V_N(x̂)` when solved (NaN if the model was not finite there).
     pub objective: f64,
     /// SQP iterations (QPs solved and steps taken).

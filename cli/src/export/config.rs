@@ -49,14 +49,14 @@
 
 use std::ops::Range;
 
-use nmpc_runtime::{Bounds, SqpSettings};
+use nmpc_runtime::{Bounds, SoftConstraints, SqpSettings};
 use serde::{Deserialize, Serialize};
 
 use super::ModelShape;
 
 /// The whole file: the runtime's `ControllerConfig` (`horizon`, `dt`, `params`, `[bounds]`
-/// read as [`Bounds`], `[solver]` read as [`SqpSettings`], by their own `serde`
-/// implementations) plus what only the exporter uses: `qp`, the backend the crate is built
+/// read as [`Bounds`], `[solver]` read as [`SqpSettings`], `[soft.*]` read as
+/// [`SoftConstraints`], by their own `serde` implementations) plus what only the exporter uses: `qp`, the backend the crate is built
 /// with, and `[example]`. Here `horizon` and `dt` are optional (defaults 10 and 0.1; a
 /// continuous-time model needs `dt`).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
@@ -76,6 +76,9 @@ pub struct ControllerConfig {
     /// Solver settings, each optional (the runtime's defaults).
     #[serde(default)]
     pub solver: SqpSettings,
+    /// Soft constraints (`[soft.state]`, `[soft.path]`, `[soft.terminal]`; default none).
+    #[serde(default)]
+    pub soft: SoftConstraints,
     /// The example's closed loop.
     #[serde(default)]
     pub example: ExampleConfig,
@@ -131,6 +134,8 @@ pub struct Resolved {
     pub qp: QpBackend,
     /// SQP settings.
     pub settings: SqpSettings,
+    /// Soft constraints, checked against the model's sizes.
+    pub soft: SoftConstraints,
     /// The example's initial state.
     pub x0: Vec<f64>,
     /// The example's steps.
@@ -214,6 +219,17 @@ pub fn resolve(config: &ControllerConfig, shape: &ModelShape) -> Result<Resolved
     settings
         .validate()
         .map_err(|e| ConfigError::new(format!("solver: {e}")))?;
+    let soft = config.soft.clone();
+    for (what, weights, n) in [
+        ("soft.state", &soft.state, shape.nx),
+        ("soft.path", &soft.path, shape.ng),
+        ("soft.terminal", &soft.terminal, shape.ngt),
+    ] {
+        if let Some(w) = weights {
+            w.validate(what, n)
+                .map_err(|e| ConfigError::new(e.to_string()))?;
+        }
+    }
     let x0 = vector("example.x0", &config.example.x0, shape.nx, 1.0, true)?;
     Ok(Resolved {
         horizon,
@@ -225,6 +241,7 @@ pub fn resolve(config: &ControllerConfig, shape: &ModelShape) -> Result<Resolved
         terminal,
         qp: config.qp.unwrap_or_default(),
         settings,
+        soft,
         x0,
         steps: config.example.steps.unwrap_or(50),
     })

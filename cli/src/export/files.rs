@@ -191,6 +191,36 @@ fn optional_vec(v: &[f64], fill: f64) -> TokenStream {
     }
 }
 
+/// The soft constraints as a Rust expression (paths qualified, so that the generated file
+/// imports nothing it may not use).
+fn soft_expr(c: &Resolved) -> TokenStream {
+    let kind = |w: &Option<nmpc_runtime::SoftWeights>| match w {
+        None => quote!(None),
+        Some(w) => {
+            let [a, b, c, d] = [&w.l1_lower, &w.l1_upper, &w.l2_lower, &w.l2_upper].map(|v| {
+                let items = v.iter().map(|&x| f64_tokens(x));
+                quote!(vec![#(#items),*])
+            });
+            quote!(Some(nmpc_runtime::SoftWeights {
+                l1_lower: #a,
+                l1_upper: #b,
+                l2_lower: #c,
+                l2_upper: #d,
+            }))
+        }
+    };
+    let (state, path, terminal) = (
+        kind(&c.soft.state),
+        kind(&c.soft.path),
+        kind(&c.soft.terminal),
+    );
+    quote!(nmpc_runtime::SoftConstraints {
+        state: #state,
+        path: #path,
+        terminal: #terminal,
+    })
+}
+
 /// The solver settings as a Rust expression.
 fn settings_expr(c: &Resolved) -> TokenStream {
     let s = &c.settings;
@@ -355,6 +385,7 @@ pub fn controller_rs(i: &Inputs<'_>) -> String {
     let (path_lower, path_upper) = (side(&c.path.0, lo), side(&c.path.1, hi));
     let (terminal_lower, terminal_upper) = (side(&c.terminal.0, lo), side(&c.terminal.1, hi));
     let solver = settings_expr(c);
+    let soft = soft_expr(c);
     let default_params = f64_array(&c.params);
     let x0 = f64_array(&c.x0);
     let steps = int(c.steps);
@@ -365,7 +396,9 @@ pub fn controller_rs(i: &Inputs<'_>) -> String {
     });
     // `vec!` (from `alloc`, for `no_std`) where a parameter or bound list is written.
     let lists = [&c.state, &c.control, &c.path, &c.terminal];
+    let soft_kinds = [&c.soft.state, &c.soft.path, &c.soft.terminal];
     let uses_vec = !c.params.is_empty()
+        || soft_kinds.iter().any(|w| w.is_some())
         || lists.iter().any(|(lo, hi)| {
             lo.iter().any(|&x| x != f64::NEG_INFINITY) || hi.iter().any(|&x| x != f64::INFINITY)
         });
@@ -429,7 +462,7 @@ pub fn controller_rs(i: &Inputs<'_>) -> String {
                     terminal_upper: #terminal_upper,
                 },
                 solver: #solver,
-                soft: Default::default(),
+                soft: #soft,
             }
         }
 
@@ -1469,6 +1502,7 @@ pub fn controller_toml(i: &Inputs<'_>) -> String {
             terminal_upper,
         },
         solver: c.settings.clone(),
+        soft: c.soft.clone(),
         example: ExampleConfig {
             x0: Some(c.x0.clone()),
             steps: Some(c.steps),
@@ -1501,7 +1535,9 @@ mod tests {
         let text = "horizon = 7\ndt = 0.025\nparams = [0.3]\nqp = \"clarabel\"\n\
                     [bounds]\nstate_lower = [-1.0, -inf]\ncontrol_upper = [2.5]\n\
                     path_lower = [1e-7]\n[solver]\nmax_time_ms = 3.5\nhessian = \"cost-only\"\n\
-                    warm_start = \"shift-repeat-penultimate\"\n[example]\nsteps = 4\n";
+                    warm_start = \"shift-repeat-penultimate\"\n[example]\nsteps = 4\n\
+                    [soft.state]\nl1_lower = [100.0, inf]\nl1_upper = [0.0, inf]\n\
+                    l2_lower = [1.0, inf]\nl2_upper = [10.0, inf]\n";
         let config = resolve(&parse(text).unwrap(), &shape).unwrap();
         let runtime = RuntimeSource::Path("/r".into());
         let inputs = Inputs {
@@ -1517,6 +1553,12 @@ mod tests {
         let back = resolve(&parse(&written).unwrap(), &shape).unwrap();
         assert_eq!(back, config, "{written}");
         assert_eq!(config.state.0, vec![-1.0, f64::NEG_INFINITY]);
+        let soft = config.soft.state.as_ref().unwrap();
+        assert_eq!(soft.l1_lower, vec![100.0, f64::INFINITY]);
+        assert!(config.soft.path.is_none());
+        // Bad weights are configuration errors.
+        let bad = text.replace("l1_upper = [0.0, inf]", "l1_upper = [-1.0, inf]");
+        assert!(resolve(&parse(&bad).unwrap(), &shape).is_err());
         assert_eq!(
             config.settings.hessian,
             nmpc_runtime::HessianApproximation::CostOnly

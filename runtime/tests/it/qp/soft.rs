@@ -156,3 +156,32 @@ fn bad_soft_weights_are_errors() {
     assert!(ocp.clone().soft_at(BoundKind::State, N + 1, &w).is_err());
     assert!(ocp.soft_at(BoundKind::State, N, &w).is_ok());
 }
+
+#[test]
+fn soft_weights_change_between_solves_but_not_which_sides_are_soft() {
+    let mut sqp = Sqp::new(
+        problem(Some(&SoftWeights::uniform(3, 100.0, 0.0))),
+        SqpSettings::default(),
+    )
+    .unwrap();
+    let total =
+        |sol: &nmpc_runtime::Solution<'_>| sol.violations().iter().map(|v| v.amount).sum::<f64>();
+    let expensive = total(&sqp.solve(&X0).unwrap());
+    // Cheaper violations: the optimal trajectory leaves the state set further.
+    sqp.set_soft(BoundKind::State, &SoftWeights::uniform(3, 0.1, 0.0))
+        .unwrap();
+    sqp.reset();
+    let sol = sqp.solve(&X0).unwrap();
+    assert_eq!(sol.status, SolveStatus::Solved);
+    let cheap = total(&sol);
+    assert!(cheap > expensive + 0.1, "{cheap} vs {expensive}");
+    // Making a soft side hard changes the QP's structure: refused, nothing changes.
+    assert!(sqp
+        .set_soft(BoundKind::State, &SoftWeights::hard(3))
+        .is_err());
+    assert!(sqp
+        .set_soft(BoundKind::State, &SoftWeights::uniform(3, -1.0, 0.0))
+        .is_err());
+    let again = total(&sqp.solve(&X0).unwrap());
+    assert!((again - cheap).abs() < 1e-6);
+}
