@@ -3,11 +3,12 @@
 //! large-scale nonlinear programming", Math. Program. 106, §2.3, as in IPOPT).
 //!
 //! Instead of one merit function, a trial point `w(α) = w + αΔw` is judged by the pair
-//! `(θ, φ)`: the constraint violation `θ(w) = ‖c(w)‖₁` (as in [`super::line_search`]) and
-//! the objective `φ(w) = J(w) + P(w)` (with the soft penalty `P`, [`super::kkt`]). The filter `F` holds pairs that are forbidden within a
-//! solve; `w(α)` is acceptable to it when, for every `(θ_j, φ_j) ∈ F`,
-//! `θ(w(α)) < θ_j` or `φ(w(α)) < φ_j`. With `m = ∇Jᵀ Δw + P′(w; Δw)` the predicted change of the
-//! objective:
+//! `(θ, φ)`: the violation of the hard constraints `θ(w) = ‖c(w)‖₁` (as in
+//! [`super::line_search`]) and the objective `φ(w) = J(w) + P(w)` with the soft penalty `P`
+//! ([`super::kkt`]). The filter `F` holds pairs that are forbidden within a solve; `w(α)`
+//! is acceptable to it when, for every `(θ_j, φ_j) ∈ F`, `θ(w(α)) < θ_j` or
+//! `φ(w(α)) < φ_j`. With `m = ∇Jᵀ Δw + P′(w; Δw)` (the bound of [`super::kkt::soft_slope`]
+//! on the soft penalty's part) the predicted change of the objective:
 //!
 //! - **f-type step** (the *switching condition* `m < 0` and `α (−m)^{s_φ} > δ θ(w)^{s_θ}`
 //!   holds and `θ(w) ≤ θ_min`): accept if `φ(w(α)) ≤ φ(w) + η α m` (Armijo on the
