@@ -89,18 +89,21 @@ pub mod sqp;
 pub use closed_loop::{
     simulate, simulate_with_plant, simulate_with_update, ClosedLoopRecord, Simulation, StopReason,
 };
-pub use controller::{Bounds, Controller, ControllerConfig, ControllerError, StepReport};
+pub use controller::{
+    Bounds, Controller, ControllerConfig, ControllerError, SoftConstraints, StepReport,
+};
 pub use layout::OcpDims;
 pub use model::{
     CodegenReport, KernelReport, Model, SimplificationBudget, Sparsity, StageDerivatives,
     TerminalDerivatives, TimeDomain,
 };
-pub use ocp::{BoundKind, Ocp, OcpError};
+pub use ocp::{BoundKind, Ocp, OcpError, SoftWeights};
 #[cfg(feature = "clarabel")]
 pub use qp::{ClarabelQp, ClarabelSettings};
 pub use qp::{DefaultQp, QpSolver, RiccatiQp, RiccatiSettings};
 pub use solution::{
-    KktResiduals, Multipliers, OwnedSolution, Solution, SolveError, SolveStatus, Timing,
+    KktResiduals, Multipliers, OwnedSolution, Side, Solution, SolveError, SolveStatus, Timing,
+    Violation,
 };
 pub use sqp::{
     Globalization, HessianApproximation, Regularization, SettingsError, SetupError, Sqp, SqpMode,

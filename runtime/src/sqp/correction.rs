@@ -107,7 +107,7 @@ impl<Q: QpSolver> Corrector for SecondOrderCorrection<'_, Q> {
             b.terminal_lower[r] = relative(self.bounds.terminal_lower[r], value);
             b.terminal_upper[r] = relative(self.bounds.terminal_upper[r], value);
         }
-        let data: QpData<'_> = b.data(self.lin);
+        let data: QpData<'_> = b.data(self.lin, self.bounds);
         self.qp.update(&data).ok()?;
         self.qp.warm_start(&QpGuess {
             equality: &self.first.equality,

@@ -47,7 +47,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
                 residuals = NAN_RESIDUALS;
                 break SolveStatus::NonFiniteModel;
             }
-            objective = self.lin.values.objective();
+            objective = kkt::objective(&d, &self.it.w, &self.lin.values, &self.bounds);
             residuals = kkt::residuals(
                 &d,
                 &mut self.it,
@@ -132,6 +132,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             iterations += 1;
         };
         timing.total = start.elapsed();
+        // At exit the linearisation is that of the iterate (the loop breaks before a step).
+        let max_violation = self.record_violations(false, status != SolveStatus::NonFiniteModel);
         self.report = Report {
             status,
             objective,
@@ -139,6 +141,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_iterations,
             residuals,
             timing,
+            max_violation,
         };
         self.phase = Phase::Finished;
         Ok(self.solution())

@@ -71,7 +71,9 @@ use crate::layout::OcpDims;
 use crate::model::{Model, Sparsity};
 use crate::ocp::{BoundKind, Ocp, OcpError};
 use crate::qp::{DefaultQp, QpData, QpError, QpGuess, QpSolution, QpSolver, QpStatus, QpStructure};
-use crate::solution::{KktResiduals, Multipliers, Solution, SolveError, SolveStatus, Timing};
+use crate::solution::{
+    KktResiduals, Multipliers, Solution, SolveError, SolveStatus, Timing, Violation,
+};
 
 /// Why an [`Sqp`] could not be built.
 #[derive(Clone, Debug, PartialEq)]
@@ -153,6 +155,7 @@ struct Report {
     qp_iterations: u32,
     residuals: KktResiduals,
     timing: Timing,
+    max_violation: f64,
 }
 
 /// Right-hand sides and step bounds of the QP, relative to the iterate.
@@ -215,7 +218,7 @@ impl QpBuffers {
         relative(&mut self.terminal_upper, &b.terminal_upper, gt);
     }
 
-    fn data<'a>(&'a self, lin: &'a Linearization) -> QpData<'a> {
+    fn data<'a>(&'a self, lin: &'a Linearization, b: &'a Bounds) -> QpData<'a> {
         QpData {
             hessian: &lin.hessian,
             gradient: &lin.gradient,
@@ -229,6 +232,10 @@ impl QpBuffers {
             terminal_jacobian: &lin.terminal_jacobian,
             terminal_lower: &self.terminal_lower,
             terminal_upper: &self.terminal_upper,
+            soft_l1_lower: &b.soft[0],
+            soft_l1_upper: &b.soft[1],
+            soft_l2_lower: &b.soft[2],
+            soft_l2_upper: &b.soft[3],
         }
     }
 }
@@ -326,6 +333,8 @@ pub struct Sqp<M: Model, Q: QpSolver = DefaultQp> {
     phase: Phase,
     preparation: Preparation,
     report: Report,
+    /// The violated sides of the last solve, in storage for every finite side.
+    violations: Vec<Violation>,
 }
 
 impl<M: Model, Q: QpSolver> fmt::Debug for Sqp<M, Q> {
@@ -446,6 +455,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             path_upper_finite: finite(&bounds.path_upper),
             terminal_lower_finite: finite(&bounds.terminal_lower),
             terminal_upper_finite: finite(&bounds.terminal_upper),
+            soft_lower: (0..d.n_rows()).map(|r| bounds.is_soft(r, false)).collect(),
+            soft_upper: (0..d.n_rows()).map(|r| bounds.is_soft(r, true)).collect(),
         };
 
         // A representative QP for backends that scale their data: the linearisation at
@@ -469,7 +480,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         }
         let mut qp_buffers = QpBuffers::new(&d);
         qp_buffers.fill(&d, &it.w, None, &lin, &bounds);
-        let qp = Q::for_model::<M>(&structure, &qp_buffers.data(&lin), &qp_settings)
+        let qp = Q::for_model::<M>(&structure, &qp_buffers.data(&lin, &bounds), &qp_settings)
             .map_err(SetupError::Qp)?;
 
         let empty = Report {
@@ -479,8 +490,21 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_iterations: 0,
             residuals: NAN_RESIDUALS,
             timing: Timing::default(),
+            max_violation: f64::NAN,
         };
+        let finite_sides = [
+            &structure.lower_finite,
+            &structure.upper_finite,
+            &structure.path_lower_finite,
+            &structure.path_upper_finite,
+            &structure.terminal_lower_finite,
+            &structure.terminal_upper_finite,
+        ]
+        .iter()
+        .map(|v| v.iter().filter(|f| **f).count())
+        .sum();
         Ok(Self {
+            violations: Vec::with_capacity(finite_sides),
             globalizer: Globalizer::new(settings.max_iter),
             settings,
             dims: d,
@@ -602,6 +626,40 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         Ok(())
     }
 
+    /// Replaces the soft-constraint weights of the `kind` constraints of every stage for
+    /// the next solve ([`Ocp::set_soft`]); allocation-free. Which sides are soft is part of
+    /// the QP's structure, fixed at set-up: the weights may change, but a soft side may not
+    /// become hard or a hard one soft (`Err(OcpError::BoundStructure)`, nothing changes).
+    pub fn set_soft(
+        &mut self,
+        kind: BoundKind,
+        weights: &crate::ocp::SoftWeights,
+    ) -> Result<(), OcpError> {
+        let (what, stages, n) = self.ocp.bound_layout(kind);
+        if kind == BoundKind::Control {
+            return Err(OcpError::SoftControlBounds);
+        }
+        weights.validate("soft-constraint weights", n)?;
+        let soft = |l1: f64, l2: f64| l1.is_finite() && l2.is_finite();
+        for k in stages {
+            let rows = self.ocp.soft_rows(kind, k);
+            for (i, row) in rows.enumerate() {
+                if soft(weights.l1_lower[i], weights.l2_lower[i]) != self.bounds.is_soft(row, false)
+                    || soft(weights.l1_upper[i], weights.l2_upper[i])
+                        != self.bounds.is_soft(row, true)
+                {
+                    return Err(OcpError::BoundStructure { what, index: i });
+                }
+            }
+        }
+        self.ocp.set_soft(kind, weights)?;
+        self.bounds.refresh(&self.ocp);
+        if self.phase == Phase::Prepared {
+            self.phase = Phase::Ready;
+        }
+        Ok(())
+    }
+
     /// Sets the initial guess of the next solve (which then starts cold from it) and of
     /// every [`WarmStart::Cold`] solve: `x` holds `x_0..x_N` (`(N+1)·NX`, `x_0` is
     /// replaced by the measured state), `u` holds `u_0..u_{N−1}`.
@@ -653,6 +711,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             qp_iterations: r.qp_iterations,
             residuals: r.residuals,
             timing: r.timing,
+            max_violation: r.max_violation,
+            violations: &self.violations,
             dims: self.dims,
             w: &self.it.w,
             multipliers: Multipliers {
@@ -714,6 +774,28 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         self.phase = Phase::Ready;
     }
 
+    /// Records the violated sides at the iterate, whose model values are `values` (the
+    /// linearisation's, or the trial's after a real-time step); NaN without values.
+    fn record_violations(&mut self, trial: bool, finite: bool) -> f64 {
+        if !finite {
+            self.violations.clear();
+            return f64::NAN;
+        }
+        let values = if trial {
+            &self.trial.values
+        } else {
+            &self.lin.values
+        };
+        kkt::violations(
+            &self.dims,
+            &self.it.w,
+            values,
+            &self.bounds,
+            self.settings.tol_primal,
+            &mut self.violations,
+        )
+    }
+
     fn converged(&self, r: &KktResiduals) -> bool {
         r.stationarity <= self.settings.tol_stationarity
             && r.primal_feasibility <= self.settings.tol_primal
@@ -747,7 +829,8 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         let x0 = with_x0.then_some(&self.x0[..]);
         self.qp_buffers
             .fill(&self.dims, &self.it.w, x0, &self.lin, &self.bounds);
-        self.qp.update(&self.qp_buffers.data(&self.lin))?;
+        self.qp
+            .update(&self.qp_buffers.data(&self.lin, &self.bounds))?;
         self.qp.warm_start(&QpGuess {
             equality: &self.it.equality,
             bounds: &self.it.bounds,
@@ -802,7 +885,7 @@ fn convexify(
             h[i * d.nx + i] += damping;
         }
     }
-    let fixed = |i: usize| bounds.lower[i] == bounds.upper[i];
+    let fixed = |i: usize| bounds.hard_lower[i] == bounds.hard_upper[i];
     for k in 0..d.horizon {
         decouple_fixed(&mut lin.hessian[OcpDims::block(k, nz2)], nz, |i| {
             fixed(k * nz + i)
@@ -848,7 +931,12 @@ mod tests {
     use super::*;
 
     fn bounds(lower: Vec<f64>, upper: Vec<f64>) -> Bounds {
+        let n = lower.len();
         Bounds {
+            hard_lower: lower.clone(),
+            hard_upper: upper.clone(),
+            soft: core::array::from_fn(|_| vec![f64::INFINITY; n]),
+            any_soft: false,
             lower,
             upper,
             path_lower: Vec::new(),

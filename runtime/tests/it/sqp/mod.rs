@@ -9,4 +9,6 @@ mod maratos;
 #[cfg(feature = "clarabel")]
 mod nonlinear;
 #[cfg(feature = "clarabel")]
+mod soft;
+#[cfg(feature = "clarabel")]
 mod statuses;
