@@ -6,6 +6,8 @@
 //! cargo run --release --example zoo                 # cold starts, every problem
 //! cargo run --release --example zoo -- --loop       # and the closed loops
 //! cargo run --release --example zoo -- cart_pole    # problems whose name contains this
+//! cargo run --release --example zoo -- --rti chain8  # only the default settings' real-time
+//!                                                    # iterations along the loop (for callgrind)
 //! ```
 //!
 //! Iteration counts are deterministic; no timing is printed.
@@ -14,9 +16,17 @@
 use nmpc::{Globalization, HessianApproximation, Model, Regularization, SqpSettings};
 use nmpc_models::zoo::{self, chain, ColdStart, Problem};
 
-/// The settings compared: name and settings.
+/// The settings compared: name and settings (with `--rti` only the default settings'
+/// real-time iteration).
 fn variants() -> Vec<(&'static str, SqpSettings)> {
     let d = SqpSettings::default();
+    if std::env::args().any(|a| a == "--rti") {
+        let rti = SqpSettings {
+            mode: nmpc::SqpMode::RealTimeIteration,
+            ..d
+        };
+        return vec![("default RTI", rti)];
+    }
     let with = |h, g, r| SqpSettings {
         hessian: h,
         globalization: g,
@@ -99,7 +109,7 @@ fn run<M: Model + Clone>(p: &Problem<M>, closed_loop: bool) {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let closed_loop = args.iter().any(|a| a == "--loop");
+    let closed_loop = args.iter().any(|a| a == "--loop" || a == "--rti");
     let filters: Vec<&String> = args.iter().filter(|a| !a.starts_with("--")).collect();
     let wanted =
         |name: &str| filters.is_empty() || filters.iter().any(|f| name.contains(f.as_str()));
