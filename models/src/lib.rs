@@ -11,7 +11,7 @@
 //! | [`acceleration`] | ch. 4 | acceleration-controlled robot (2.45) and double integrator (4.6) |
 //! | [`path_following`] | ch. 5 | augmented path-following model (2.52)-(2.54) |
 //! | [`arm`] | ch. 6 | planar 3R arm: Newton-Euler (6.2)-(6.11) and Lagrangian (6.22)-(6.29) |
-//! | [`zoo`] | — | standard problems from the literature: cart-pole, chain of masses, quadrotor, unicycle among obstacles, CSTR |
+//! | [`zoo`] | — | standard problems from the literature: cart-pole, chain of masses, quadrotor, unicycle among obstacles, CSTR; the unicycle kicked out of a corridor, hard and soft |
 //!
 //! Each chapter module exposes `cases() -> Vec<Case>`: its closed-loop runs, each returning a
 //! [`ScenarioRun`].

@@ -6,7 +6,7 @@ use nmpc::ClosedLoopRecord;
 /// What a closed loop aims at, in the plane its plot of paths shows ([`ScenarioRun::plane`]
 /// for the mobile robots, the end effector's plane of the arm): a plot draws it under the
 /// closed-loop paths, so that it shows where the controller should go and what it must
-/// keep away from.
+/// keep away from or inside.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Aim {
     /// A point to reach (point stabilisation's origin, the arm's target `x*`).
@@ -22,6 +22,16 @@ pub enum Aim {
         name: String,
         /// Its points, in order.
         points: Vec<[f64; 2]>,
+    },
+    /// A straight edge of a set to stay inside (a corridor's wall, a state bound), as a
+    /// segment.
+    Boundary {
+        /// Legend text, e.g. `"corridor |y| ≤ 0.3"`.
+        name: String,
+        /// One end.
+        from: [f64; 2],
+        /// The other end.
+        to: [f64; 2],
     },
     /// A disc to stay out of.
     Obstacle {

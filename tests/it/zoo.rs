@@ -277,7 +277,11 @@ fn every_cold_start_converges_at_defaults() {
 /// unicycle's obstacles are the model's, a planar run's plane indexes its states).
 #[test]
 fn zoo_cases_solve_their_cold_starts_and_loops_at_the_default_settings() {
-    let cases = zoo::cases::cases();
+    // The corridor runs are meant to fail with hard bounds (models/tests/it/corridor.rs).
+    let cases: Vec<_> = zoo::cases::cases()
+        .into_iter()
+        .filter(|c| c.scenario != zoo::cases::CORRIDOR_SCENARIO)
+        .collect();
     assert_eq!(cases.len(), 6);
     for case in &cases {
         let run = case.run(nmpc_models::RunLength::Short).unwrap();

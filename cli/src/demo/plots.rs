@@ -35,19 +35,23 @@ pub struct Plot {
 /// Link length of the thesis' planar 3R arm (m), §6.4.1: thin rods of 0.5 m.
 const ARM_LINK: f64 = 0.5;
 
-/// How an aim is drawn: a path dashed-grey, a target as a black cross, an obstacle as a
-/// light red disc.
+/// How an aim is drawn: a path dashed-grey, a target as a black cross, a boundary as a
+/// red line, an obstacle as a light red disc.
 fn aim_style(aim: &Aim) -> ShapeStyle {
     match aim {
         Aim::Path { .. } => RGBColor(120, 120, 120).stroke_width(2),
         Aim::Target { .. } => BLACK.stroke_width(2),
+        Aim::Boundary { .. } => RGBColor(200, 60, 60).stroke_width(2),
         Aim::Obstacle { .. } => RGBColor(230, 150, 150).filled(),
     }
 }
 
 fn aim_name(aim: &Aim) -> &str {
     match aim {
-        Aim::Path { name, .. } | Aim::Target { name, .. } | Aim::Obstacle { name, .. } => name,
+        Aim::Path { name, .. }
+        | Aim::Target { name, .. }
+        | Aim::Boundary { name, .. }
+        | Aim::Obstacle { name, .. } => name,
     }
 }
 
@@ -67,6 +71,7 @@ fn aim_extent(aim: &Aim) -> Vec<(f64, f64)> {
     match aim {
         Aim::Path { points, .. } => points.iter().map(|p| (p[0], p[1])).collect(),
         Aim::Target { at, .. } => vec![(at[0], at[1])],
+        Aim::Boundary { from, to, .. } => vec![(from[0], from[1]), (to[0], to[1])],
         Aim::Obstacle { centre, radius, .. } => vec![
             (centre[0] - radius, centre[1] - radius),
             (centre[0] + radius, centre[1] + radius),
@@ -95,6 +100,14 @@ fn draw_aim<DB: DrawingBackend>(
         Aim::Target { at, .. } => {
             chart
                 .draw_series(std::iter::once(Cross::new((at[0], at[1]), size, style)))
+                .map_err(|e| e.to_string())?;
+        }
+        Aim::Boundary { from, to, .. } => {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(from[0], from[1]), (to[0], to[1])],
+                    style,
+                )))
                 .map_err(|e| e.to_string())?;
         }
         Aim::Obstacle { centre, radius, .. } => {
@@ -506,9 +519,9 @@ pub fn all(runs: &[ScenarioRun], dir: &Path) -> CliResult<Vec<Plot>> {
                 scenario: scenario.into(),
                 title: title.clone(),
                 caption: if group.iter().any(|r| has_orientation(r)) {
-                    "Closed-loop paths in the plane from every initial condition (dot: start) over what they aim at (cross: target, dashed: reference path); arrows show the orientation x₃.".into()
+                    "Closed-loop paths in the plane from every initial condition (dot: start) over what they aim at (cross: target, dashed: reference path, red line: boundary to stay inside); arrows show the orientation x₃.".into()
                 } else {
-                    "Closed-loop paths in the plane from every initial condition (dot: start) over what they aim at (cross: target, dashed: reference path).".into()
+                    "Closed-loop paths in the plane from every initial condition (dot: start) over what they aim at (cross: target, dashed: reference path, red line: boundary to stay inside).".into()
                 },
             });
         }

@@ -6,7 +6,7 @@
 
 use nmpc::{Model, SolveStatus, SqpSettings};
 
-use super::{cart_pole, chain, cstr, quadrotor, unicycle, Problem};
+use super::{cart_pole, chain, corridor, cstr, quadrotor, unicycle, Problem};
 use crate::{Aim, Case, Metric, RunLength, ScenarioError, ScenarioRun, Series};
 
 /// Steps of a shortened loop ([`RunLength::Short`]).
@@ -130,7 +130,8 @@ fn run<M: Model + Clone>(
 }
 
 /// The zoo's cases: the cart-pole swing-up, the chain of three and of five masses (with the
-/// wall), the quadrotor, the unicycle among obstacles and the CSTR.
+/// wall), the quadrotor, the unicycle among obstacles, the CSTR, and the unicycle kicked out
+/// of its corridor with hard and with soft state bounds ([`corridor`]).
 pub fn cases() -> Vec<Case> {
     vec![
         Case::new("zoo-cart-pole", "swing-up from hanging", |length| {
@@ -217,7 +218,98 @@ pub fn cases() -> Vec<Case> {
                 length,
             )
         }),
+        Case::new(CORRIDOR_SCENARIO, "hard corridor", |length| {
+            corridor_case(false, length)
+        }),
+        Case::new(CORRIDOR_SCENARIO, "soft corridor", |length| {
+            corridor_case(true, length)
+        }),
     ]
+}
+
+/// Scenario id of the kicked unicycle ([`corridor`]).
+pub const CORRIDOR_SCENARIO: &str = "zoo-soft-corridor";
+
+/// The unicycle kicked out of its corridor ([`corridor::kicked_loop`]), with hard or soft
+/// bounds. A run converged if every step solved. Its metrics: the steps solved and
+/// infeasible, the largest violation the solver reported, the largest distance of the
+/// closed-loop state outside the corridor and the steps it spent there; its series, the
+/// reported violation and that distance per step.
+fn corridor_case(soft: bool, length: RunLength) -> Result<ScenarioRun, ScenarioError> {
+    let steps = match length {
+        RunLength::Full => corridor::STEPS,
+        RunLength::Short => corridor::SHORT_STEPS,
+    };
+    let run = corridor::kicked_loop(soft, steps)?;
+    let record = run.record.clone();
+    let n = record.steps();
+    let outside: Vec<f64> = (0..n).map(|k| corridor::outside(record.x(k))).collect();
+    let infeasible = record
+        .status
+        .iter()
+        .filter(|s| **s == SolveStatus::Infeasible)
+        .count();
+    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let metrics = vec![
+        metric("steps solved", "", run.solved() as f64),
+        metric("infeasible steps", "", infeasible as f64),
+        metric(
+            "largest reported violation",
+            "m",
+            max(&run.reported_violation),
+        ),
+        metric("largest distance outside", "m", max(&outside)),
+        metric(
+            "steps outside the corridor",
+            "",
+            outside.iter().filter(|d| **d > 0.0).count() as f64,
+        ),
+        metric("closed-loop cost", "", run.cost_before(n)),
+        metric("unsolved steps", "", (n - run.solved()) as f64),
+    ];
+    let series = vec![
+        Series {
+            name: "reported violation".into(),
+            unit: "m".into(),
+            values: run.reported_violation.clone(),
+        },
+        Series {
+            name: "distance outside the corridor".into(),
+            unit: "m".into(),
+            values: outside,
+        },
+    ];
+    let x_max = corridor::GOAL[0] + 0.5;
+    let wall = |y: f64| Aim::Boundary {
+        name: format!("corridor |y| ≤ {}", corridor::CORRIDOR),
+        from: [-0.5, y],
+        to: [x_max, y],
+    };
+    Ok(ScenarioRun {
+        scenario: CORRIDOR_SCENARIO.into(),
+        label: if soft {
+            "soft corridor"
+        } else {
+            "hard corridor"
+        }
+        .into(),
+        sampling_time: corridor::DT,
+        state_names: names(&["x", "y", "theta"]),
+        control_names: names(&["speed", "turn rate"]),
+        converged: record.status.iter().all(|s| *s == SolveStatus::Solved),
+        record,
+        series,
+        aims: vec![
+            Aim::Target {
+                name: "goal".into(),
+                at: corridor::GOAL,
+            },
+            wall(corridor::CORRIDOR),
+            wall(-corridor::CORRIDOR),
+        ],
+        plane: Some([0, 1]),
+        metrics,
+    })
 }
 
 fn chain_case<M: Model + Clone>(

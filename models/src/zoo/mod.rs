@@ -10,6 +10,7 @@
 //! | [`quadrotor`] | Luukkonen 2011 | 12 / 4 | coupled rotations, thrust bounds |
 //! | [`unicycle`] | the kinematic unicycle among circular obstacles | 3 / 2 | nonconvex path constraints |
 //! | [`cstr`] | Chen & Allgöwer 1998 (the CSTR of Seborg et al.) | 2 / 1 | Arrhenius exponential, scaling |
+//! | [`corridor`] | the unicycle in a corridor, kicked out of it | 3 / 2 | a disturbance outside the state set: hard bounds infeasible, soft bounds solve |
 
 mod cart_pole_model;
 mod chain_model;
@@ -20,6 +21,7 @@ mod unicycle_model;
 pub mod cart_pole;
 pub mod cases;
 pub mod chain;
+pub mod corridor;
 pub mod cstr;
 pub mod quadrotor;
 pub mod unicycle;
