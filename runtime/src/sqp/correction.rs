@@ -29,7 +29,7 @@ use crate::qp::{QpData, QpGuess, QpSolution, QpSolver, QpStatus};
 
 use super::evaluation::{Linearization, Values};
 use super::iterate::Bounds;
-use super::QpBuffers;
+use super::{relative_bound, QpBuffers};
 
 /// What the line search asks for: the QP solution of the corrected problem for a
 /// rejected trial point.
@@ -93,8 +93,8 @@ impl<Q: QpSolver> Corrector for SecondOrderCorrection<'_, Q> {
                     value -= jac[r + c * ng] * step(z + c);
                 }
                 let i = k * ng + r;
-                b.path_lower[i] = relative(self.bounds.path_lower[i], value);
-                b.path_upper[i] = relative(self.bounds.path_upper[i], value);
+                b.path_lower[i] = relative_bound(self.bounds.path_lower[i], value);
+                b.path_upper[i] = relative_bound(self.bounds.path_upper[i], value);
             }
         }
         let ngt = d.ngt;
@@ -104,8 +104,8 @@ impl<Q: QpSolver> Corrector for SecondOrderCorrection<'_, Q> {
             for c in 0..nx {
                 value -= self.lin.terminal_jacobian[r + c * ngt] * step(xn + c);
             }
-            b.terminal_lower[r] = relative(self.bounds.terminal_lower[r], value);
-            b.terminal_upper[r] = relative(self.bounds.terminal_upper[r], value);
+            b.terminal_lower[r] = relative_bound(self.bounds.terminal_lower[r], value);
+            b.terminal_upper[r] = relative_bound(self.bounds.terminal_upper[r], value);
         }
         let data: QpData<'_> = b.data(self.lin, self.bounds);
         self.qp.update(&data).ok()?;
@@ -119,14 +119,5 @@ impl<Q: QpSolver> Corrector for SecondOrderCorrection<'_, Q> {
         self.qp_iterations += self.solution.iterations;
         let finite = self.solution.step.iter().all(|s| s.is_finite());
         (status == QpStatus::Solved && finite).then_some(&*self.solution)
-    }
-}
-
-/// `bound − value`, infinite bounds kept (as the QP's relative bounds).
-fn relative(bound: f64, value: f64) -> f64 {
-    if bound.is_finite() {
-        bound - value
-    } else {
-        bound
     }
 }

@@ -243,7 +243,16 @@ impl QpBuffers {
 /// `out = bound − value` (infinite bounds stay infinite).
 fn relative(out: &mut [f64], bound: &[f64], value: &[f64]) {
     for ((o, b), v) in out.iter_mut().zip(bound).zip(value) {
-        *o = if b.is_finite() { b - v } else { *b };
+        *o = relative_bound(*b, *v);
+    }
+}
+
+/// `bound − value`, an infinite bound kept: a QP step bound relative to the iterate.
+fn relative_bound(bound: f64, value: f64) -> f64 {
+    if bound.is_finite() {
+        bound - value
+    } else {
+        bound
     }
 }
 
