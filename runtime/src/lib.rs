@@ -75,6 +75,8 @@ extern crate alloc;
 
 mod prelude;
 
+mod dense;
+
 pub mod clock;
 pub mod closed_loop;
 pub mod controller;

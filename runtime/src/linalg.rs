@@ -3,6 +3,8 @@
 #[allow(unused_imports)] // only `FloatMath`, unused where `std` is linked
 use crate::prelude::*;
 
+use crate::dense::add_four_columns;
+
 /// Maximum implicit-QL iterations per eigenvalue (it typically needs one to three).
 const MAX_QL_ITERATIONS: usize = 64;
 
@@ -311,11 +313,10 @@ fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
 /// non-finite entries give `false` (they make a pivot infinite or NaN).
 ///
 /// The factorisation is left-looking by columns: column `j` of `A` receives
-/// `A_·j −= L_·k L_jk` for `k < j`, then its pivot is tested, so a matrix that is not
-/// positive definite costs only the columns up to its first failing pivot (most Hessian
-/// components that reach this test fail it). Every inner loop runs down a contiguous
-/// column, and each entry receives the same subtractions in the same order as in the
-/// dot-product form, so the pivots are the same to the last bit.
+/// `A_·j −= Σ_{k<j} L_·k L_jk`, four columns `k` at a time
+/// (`dense::add_four_columns`), then its pivot is tested, so a matrix that is not
+/// positive definite costs only the columns up to its first failing pivot. Every inner
+/// loop runs down a contiguous column.
 pub fn is_positive_definite(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
     // One copy per small order, as in `symmetric_eigen`.
     match n {
@@ -328,8 +329,24 @@ pub fn is_positive_definite(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
         7 => cholesky_succeeds(a, 7, scratch),
         8 => cholesky_succeeds(a, 8, scratch),
         9 => cholesky_succeeds(a, 9, scratch),
-        _ => cholesky_succeeds(a, n, scratch),
+        _ => cholesky_succeeds_wide(a, n, scratch),
     }
+}
+
+/// [`cholesky_succeeds`] for the larger orders, compiled for 256-bit vectors (AVX2) when
+/// the CPU running the solver has them (as the Riccati recursion's kernels are, see
+/// `qp::riccati::recursion`); the same bits either way.
+fn cholesky_succeeds_wide(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        fn avx2(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
+            cholesky_succeeds(a, n, scratch)
+        }
+        // SAFETY: the CPU has AVX2 (checked above).
+        return unsafe { avx2(a, n, scratch) };
+    }
+    cholesky_succeeds(a, n, scratch)
 }
 
 /// The body of [`is_positive_definite`], inlined into each caller so that a constant `n`
@@ -339,23 +356,39 @@ fn cholesky_succeeds(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
     let l = &mut scratch[..n * n];
     l.copy_from_slice(&a[..n * n]);
     for j in 0..n {
-        // Columns `0..j` of `L` (known) and column `j` of `A`.
+        // Columns `0..j` of `L` (known) and column `j` of `A`, from the diagonal down.
         let (left, right) = l.split_at_mut(j * n);
-        let col_j = &mut right[..n];
-        for col_k in left.chunks_exact(n) {
-            let f = col_k[j];
-            for (x, &y) in col_j[j..].iter_mut().zip(&col_k[j..]) {
+        let col_j = &mut right[j..n];
+        let column = |k: usize| &left[k * n + j..(k + 1) * n];
+        let mut k = 0;
+        while k + 4 <= j {
+            let f = [
+                -left[j + k * n],
+                -left[j + (k + 1) * n],
+                -left[j + (k + 2) * n],
+                -left[j + (k + 3) * n],
+            ];
+            add_four_columns(
+                f,
+                [column(k), column(k + 1), column(k + 2), column(k + 3)],
+                col_j,
+            );
+            k += 4;
+        }
+        for k in k..j {
+            let f = left[j + k * n];
+            for (x, &y) in col_j.iter_mut().zip(column(k)) {
                 *x -= y * f;
             }
         }
-        let d = col_j[j];
+        let d = col_j[0];
         // `!(d > 0)` also rejects NaN.
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let d = d.sqrt();
-        col_j[j] = d;
-        for x in &mut col_j[j + 1..] {
+        col_j[0] = d;
+        for x in &mut col_j[1..] {
             *x /= d;
         }
     }

@@ -161,15 +161,23 @@ impl BlockConvexifier {
             let members =
                 &self.components.members[self.components.starts[c]..self.components.starts[c + 1]];
             let m = members.len();
-            for (j, &gj) in members.iter().enumerate() {
-                for (i, &gi) in members.iter().enumerate() {
-                    self.sub[i + j * m] = block[gi + gj * n];
-                }
-            }
             // Most blocks are positive definite; a Cholesky factorisation proves it at a
-            // fraction of the cost of the eigen-decomposition.
-            if is_positive_definite(&self.sub, m, &mut self.rebuilt) {
-                continue;
+            // fraction of the cost of the eigen-decomposition. A component of every
+            // variable (`members = 0..n`) is the block itself, tested without a copy.
+            if m == n {
+                if is_positive_definite(block, n, &mut self.rebuilt) {
+                    continue;
+                }
+                self.sub[..n * n].copy_from_slice(&block[..n * n]);
+            } else {
+                for (j, &gj) in members.iter().enumerate() {
+                    for (i, &gi) in members.iter().enumerate() {
+                        self.sub[i + j * m] = block[gi + gj * n];
+                    }
+                }
+                if is_positive_definite(&self.sub, m, &mut self.rebuilt) {
+                    continue;
+                }
             }
             let scale = self.sub[..m * m].iter().fold(0.0f64, |a, v| a.max(v.abs()));
             if !symmetric_eigen(

@@ -183,6 +183,13 @@ impl Values {
     }
 }
 
+/// Whether every entry of every buffer is finite. The entries are tested eight at a time
+/// without stopping inside a group, so the test vectorises; it stops at the first group
+/// with a non-finite entry.
 fn all_finite(buffers: &[&[f64]]) -> bool {
-    buffers.iter().all(|b| b.iter().all(|v| v.is_finite()))
+    buffers.iter().all(|b| {
+        let mut groups = b.chunks_exact(8);
+        let groups_finite = groups.all(|g| g.iter().fold(true, |ok, v| ok & v.is_finite()));
+        groups_finite && groups.remainder().iter().all(|v| v.is_finite())
+    })
 }

@@ -33,7 +33,8 @@
 
 use crate::prelude::*;
 
-mod dense;
+use crate::dense;
+
 pub(crate) mod recursion;
 mod rows;
 pub(crate) mod shape;
@@ -474,9 +475,7 @@ fn dynamics_residuals<S: Shape>(qp: &mut RiccatiQp) {
         let y = &qp.y[start..start + len];
         let r = &mut qp.r_d[start..start + len];
         r.copy_from_slice(&qp.gradient[start..start + len]);
-        for j in 0..len {
-            dense::axpy(y[j], &h[j * len..(j + 1) * len], r);
-        }
+        dense::add_times(h, y, r, len);
     }
     for i in 0..nx {
         qp.r_d[i] += qp.pi[i];

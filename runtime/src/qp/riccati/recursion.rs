@@ -25,13 +25,19 @@
 //! The factorisation is done once per interior-point iteration; the predictor and the
 //! corrector reuse it through [`Recursion::solve`]. Cost per stage: about
 //! `NX²·NZ` (for `P_{k+1} J_k`, less with structural zeros of `J_k`) `+ NX·NZ²/2 + NU³/6 +
-//! NU²·NX/2 + NX²·NU/2` multiply-adds.
+//! NU²·NX/2 + NX²·NU/2` multiply-adds. Both products run as matrix–vector products down
+//! contiguous columns (`J_kᵀ` is transposed once per stage for the second), four columns
+//! at a time (`crate::dense`), and the whole recursion is compiled a second time for AVX2,
+//! chosen at run time where the CPU has it.
 
 use crate::prelude::*;
 
-pub use super::dense::Pivots;
-use super::dense::{add_times, add_transpose_times, axpy, cholesky, dot, mirror_lower, mul, Lower};
 use super::shape::Shape;
+pub use crate::dense::Pivots;
+use crate::dense::{
+    add_matrix_vector, add_times, add_transpose_times, axpy, cholesky, dot, mirror_lower, mul,
+    transpose, Lower, BLOCKED_FROM,
+};
 use crate::layout::OcpDims;
 
 /// Smallest pivot of the control block's Cholesky factor in the interior-point method,
@@ -54,6 +60,8 @@ pub struct Recursion {
     inverse_diagonal: Vec<f64>,
     /// `P_{k+1} J_k` (`NX × NZ`).
     pj: Vec<f64>,
+    /// `J_kᵀ` (`NZ × NX`), so that `J_kᵀ (P_{k+1} J_k)` runs down contiguous columns.
+    jt: Vec<f64>,
     t: Vec<f64>,
     v: Vec<f64>,
     kernels: Kernels,
@@ -75,6 +83,75 @@ impl core::fmt::Debug for Kernels {
     }
 }
 
+impl Kernels {
+    /// The kernels for shape `S`, compiled for the widest vector instructions the CPU
+    /// running the solver has (see [`wide`]).
+    fn for_shape<S: Shape>() -> Self {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Self {
+                factor: wide::factor::<S>,
+                solve: wide::solve::<S>,
+            };
+        }
+        Self {
+            factor: factor::<S>,
+            solve: solve::<S>,
+        }
+    }
+}
+
+/// The recursion compiled for 256-bit vectors (AVX2), chosen at run time.
+///
+/// A Rust build for `x86_64` targets SSE2 unless told otherwise (two `f64` per vector
+/// instruction); most CPUs that run a controller have AVX2 (four). The kernels' summation
+/// order is fixed by the code (see `crate::dense`), so both versions compute the same
+/// bits; only the instruction count differs.
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+mod wide {
+    use super::{Pivots, Recursion, Shape};
+
+    /// [`super::factor`] with AVX2.
+    pub fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<(), usize> {
+        // SAFETY: `Kernels::for_shape` selects this function only on CPUs with AVX2.
+        unsafe { factor_avx2::<S>(rec, jac, pivots) }
+    }
+
+    /// [`super::solve`] with AVX2.
+    pub fn solve<S: Shape>(
+        rec: &mut Recursion,
+        jac: &[f64],
+        q: &[f64],
+        r_e: &[f64],
+        dy: &mut [f64],
+        dpi: &mut [f64],
+    ) {
+        // SAFETY: as in `factor`.
+        unsafe { solve_avx2::<S>(rec, jac, q, r_e, dy, dpi) }
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn factor_avx2<S: Shape>(
+        rec: &mut Recursion,
+        jac: &[f64],
+        pivots: Pivots,
+    ) -> Result<(), usize> {
+        super::factor_body::<S>(rec, jac, pivots)
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn solve_avx2<S: Shape>(
+        rec: &mut Recursion,
+        jac: &[f64],
+        q: &[f64],
+        r_e: &[f64],
+        dy: &mut [f64],
+        dpi: &mut [f64],
+    ) {
+        super::solve_body::<S>(rec, jac, q, r_e, dy, dpi)
+    }
+}
+
 impl Recursion {
     /// Storage for problems of dimensions `d`, with kernels for shape `S` (which must
     /// agree with `d`).
@@ -88,12 +165,10 @@ impl Recursion {
             z: vec![0.0; n * nu],
             inverse_diagonal: vec![0.0; n * nu],
             pj: vec![0.0; nx * nz],
+            jt: vec![0.0; nz * nx],
             t: vec![0.0; nx],
             v: vec![0.0; nz],
-            kernels: Kernels {
-                factor: factor::<S>,
-                solve: solve::<S>,
-            },
+            kernels: Kernels::for_shape::<S>(),
         }
     }
 
@@ -127,6 +202,12 @@ impl Recursion {
 
 /// [`Recursion::factor`] for shape `S`.
 fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<(), usize> {
+    factor_body::<S>(rec, jac, pivots)
+}
+
+/// The body of [`factor`], inlined into each instruction-set version.
+#[inline(always)]
+fn factor_body<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<(), usize> {
     let shape = S::of(&rec.d);
     let (n, nx, nu, nz) = (rec.d.horizon, shape.nx(), shape.nu(), shape.nz());
     mirror_lower(&mut rec.p[OcpDims::block(n, nx * nx)], nx);
@@ -137,13 +218,29 @@ fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<
         let p_k = &mut p_head[k * nx * nx..(k + 1) * nx * nx];
         let mk = &mut rec.m[OcpDims::block(k, nz * nz)];
         let pj = &mut rec.pj[..nx * nz];
-        // M += Jᵀ (P J), lower triangle.
+        // M += Jᵀ (P J), lower triangle: entry (r, c) is `J[:, r] · (P J)[:, c]`; from
+        // `BLOCKED_FROM` states on, column c from the diagonal down runs as the product
+        // `Jᵀ[c.., :] (P J)[:, c]` with the transposed Jacobian (see `crate::dense`).
         mul(p_next, j, pj, nx, nx);
-        for c in 0..nz {
-            let pjc = &pj[c * nx..(c + 1) * nx];
-            let col = &mut mk[c * nz..(c + 1) * nz];
-            for r in c..nz {
-                col[r] += dot(&j[r * nx..(r + 1) * nx], pjc);
+        if nx < BLOCKED_FROM {
+            for c in 0..nz {
+                let pjc = &pj[c * nx..(c + 1) * nx];
+                let col = &mut mk[c * nz..(c + 1) * nz];
+                for r in c..nz {
+                    col[r] += dot(&j[r * nx..(r + 1) * nx], pjc);
+                }
+            }
+        } else {
+            let jt = &mut rec.jt[..nz * nx];
+            transpose(j, nx, nz, jt);
+            for c in 0..nz {
+                add_matrix_vector(
+                    &jt[c..],
+                    nz,
+                    nz - c,
+                    &pj[c * nx..(c + 1) * nx],
+                    &mut mk[c * nz + c..(c + 1) * nz],
+                );
             }
         }
         let inverse_diagonal = &mut rec.inverse_diagonal[OcpDims::block(k, nu)];
@@ -176,6 +273,19 @@ fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<
 
 /// [`Recursion::solve`] for shape `S`.
 fn solve<S: Shape>(
+    rec: &mut Recursion,
+    jac: &[f64],
+    q: &[f64],
+    r_e: &[f64],
+    dy: &mut [f64],
+    dpi: &mut [f64],
+) {
+    solve_body::<S>(rec, jac, q, r_e, dy, dpi)
+}
+
+/// The body of [`solve`], inlined into each instruction-set version.
+#[inline(always)]
+fn solve_body<S: Shape>(
     rec: &mut Recursion,
     jac: &[f64],
     q: &[f64],
@@ -261,5 +371,165 @@ fn solve<S: Shape>(
             *x = -e;
         }
         add_times(j, dz, dx_next, nx);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::riccati::shape::Dynamic;
+
+    /// Deterministic values in `[-1, 1)`.
+    fn values(n: usize, seed: u64) -> Vec<f64> {
+        let mut state = seed;
+        (0..n)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+            })
+            .collect()
+    }
+
+    /// A random convex stage-structured system: the full symmetric blocks `H̃_k` (`NZ × NZ`,
+    /// then `NX × NX`: `(len + 1)·I` plus a small symmetric part), the Jacobians, `q` and
+    /// `r_e`.
+    struct System {
+        hessian: Vec<Vec<f64>>,
+        jac: Vec<f64>,
+        q: Vec<f64>,
+        r_e: Vec<f64>,
+    }
+
+    fn system(d: &OcpDims) -> System {
+        let (n, nx, nz) = (d.horizon, d.nx, d.nz());
+        let hessian = (0..=n)
+            .map(|k| {
+                let len = if k < n { nz } else { nx };
+                let noise = values(len * len, 11 + k as u64);
+                let mut h = vec![0.0; len * len];
+                for c in 0..len {
+                    for r in 0..len {
+                        let diagonal = if r == c { len as f64 + 1.0 } else { 0.0 };
+                        h[r + c * len] = diagonal + 0.1 * (noise[r + c * len] + noise[c + r * len]);
+                    }
+                }
+                h
+            })
+            .collect();
+        System {
+            hessian,
+            jac: values(n * nx * nz, 5),
+            q: values(n * nz + nx, 6),
+            r_e: values((n + 1) * nx, 7),
+        }
+    }
+
+    /// Factorises and solves `s` with the given kernels; returns `(Δy, Δπ)`.
+    fn factor_and_solve(d: &OcpDims, s: &System, kernels: Kernels) -> (Vec<f64>, Vec<f64>) {
+        let (n, nx, nz) = (d.horizon, d.nx, d.nz());
+        let mut rec = Recursion::new::<Dynamic>(d);
+        rec.kernels = kernels;
+        for (k, h) in s.hessian.iter().enumerate() {
+            rec.block_mut(k).copy_from_slice(h);
+        }
+        rec.factor(&s.jac, Pivots::Regularize(PIVOT_FLOOR)).unwrap();
+        let (mut dy, mut dpi) = (vec![0.0; n * nz + nx], vec![0.0; (n + 1) * nx]);
+        rec.solve(&s.jac, &s.q, &s.r_e, &mut dy, &mut dpi);
+        (dy, dpi)
+    }
+
+    /// `Δy` of `s` from its dense KKT system `[H Eᵀ; E 0] (Δy, ν) = (−q, −r_e)`, with
+    /// `E` the rows `Δx_0 = −r_e,0`, `Δx_{k+1} − J_k Δz_k = −r_e,k+1` (nalgebra's LU).
+    fn dense_oracle(d: &OcpDims, s: &System) -> Vec<f64> {
+        let (n, nx, nz) = (d.horizon, d.nx, d.nz());
+        let (nv, ne) = (n * nz + nx, (n + 1) * nx);
+        let mut kkt = nalgebra::DMatrix::<f64>::zeros(nv + ne, nv + ne);
+        let mut rhs = nalgebra::DVector::<f64>::zeros(nv + ne);
+        for (k, h) in s.hessian.iter().enumerate() {
+            let len = if k < n { nz } else { nx };
+            for c in 0..len {
+                for r in 0..len {
+                    kkt[(k * nz + r, k * nz + c)] = h[r + c * len];
+                }
+            }
+        }
+        let mut put = |row: usize, col: usize, v: f64| {
+            kkt[(nv + row, col)] = v;
+            kkt[(col, nv + row)] = v;
+        };
+        for i in 0..nx {
+            put(i, i, 1.0);
+        }
+        for k in 0..n {
+            for i in 0..nx {
+                put((k + 1) * nx + i, (k + 1) * nz + i, 1.0);
+                for c in 0..nz {
+                    put(
+                        (k + 1) * nx + i,
+                        k * nz + c,
+                        -s.jac[k * nx * nz + i + c * nx],
+                    );
+                }
+            }
+        }
+        for i in 0..nv {
+            rhs[i] = -s.q[i];
+        }
+        for i in 0..ne {
+            rhs[nv + i] = -s.r_e[i];
+        }
+        let sol = kkt.lu().solve(&rhs).expect("regular KKT matrix");
+        sol.as_slice()[..nv].to_vec()
+    }
+
+    #[test]
+    fn the_recursion_solves_the_dense_kkt_system() {
+        // Both sides of `BLOCKED_FROM`.
+        for (nx, nu) in [(4, 1), (13, 3)] {
+            let d = OcpDims {
+                horizon: 5,
+                nx,
+                nu,
+                np: 0,
+                ng: 0,
+                ngt: 0,
+            };
+            let s = system(&d);
+            let (dy, _) = factor_and_solve(&d, &s, Kernels::for_shape::<Dynamic>());
+            let want = dense_oracle(&d, &s);
+            let scale = want.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+            for (i, (a, b)) in dy.iter().zip(&want).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-10 * scale,
+                    "nx = {nx}, Δy_{i}: {a} vs {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn every_instruction_set_computes_the_same_bits() {
+        // Both sides of `BLOCKED_FROM`.
+        for (nx, nu) in [(4, 1), (13, 3)] {
+            let d = OcpDims {
+                horizon: 6,
+                nx,
+                nu,
+                np: 0,
+                ng: 0,
+                ngt: 0,
+            };
+            let portable = Kernels {
+                factor: factor::<Dynamic>,
+                solve: solve::<Dynamic>,
+            };
+            let s = system(&d);
+            let (dy, dpi) = factor_and_solve(&d, &s, portable);
+            assert!(dy.iter().chain(&dpi).all(|v| v.is_finite()));
+            let (dy_chosen, dpi_chosen) = factor_and_solve(&d, &s, Kernels::for_shape::<Dynamic>());
+            assert_eq!((&dy, &dpi), (&dy_chosen, &dpi_chosen), "nx = {nx}");
+        }
     }
 }

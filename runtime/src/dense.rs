@@ -1,27 +1,78 @@
-//! Small dense kernels of the Riccati recursion, on column-major slices.
+//! Small dense kernels on column-major slices: the Riccati recursion's products and
+//! factorisations, and the Cholesky test of the convexifier ([`crate::linalg`]).
 //!
-//! The stage blocks are a handful of rows wide (`NX + NU` is 4 to 12 in the thesis'
-//! models), so these are plain loops over exact-length slices, written so that the
-//! compiler can drop the bounds checks; a BLAS would spend more on its call overhead than
-//! on the arithmetic.
+//! The stage blocks are a handful to a few dozen rows wide (`NX + NU` is 4 to 12 in the
+//! thesis' models, 42 for the zoo's chain of eight masses), so these are plain loops over
+//! exact-length slices, written so that the compiler can drop the bounds checks and
+//! vectorise; a BLAS would spend more on its call overhead than on the arithmetic at the
+//! small end. Two things keep the larger blocks fast:
+//!
+//! - **Independent partial sums.** A dot product summed in one accumulator is a chain of
+//!   dependent additions (one addition's latency per entry, and IEEE semantics forbid the
+//!   compiler to reassociate it); [`dot`] keeps [`LANES`] partial sums, which the compiler
+//!   maps onto vector registers.
+//! - **Register blocking.** [`add_matrix_vector`] adds four columns at a time, so each
+//!   entry of the result is loaded and stored once per four columns instead of once per
+//!   column; the matrix products of the recursion are built from it.
+//!
+//! The summation order is fixed by the code, not by the instruction set, so every target
+//! computes the same bits.
 
 #[allow(unused_imports)] // only `FloatMath`, unused where `std` is linked
 use crate::prelude::*;
 
+/// The order from which the register-blocked forms pay: with fewer rows a product runs a
+/// column at a time, and the recursion forms `Jᵀ(PJ)` by dot products. The bookkeeping of
+/// the four-column blocks and of the transposed Jacobian costs instructions that only the
+/// shorter dependency chains of larger blocks repay: measured by callgrind and thread CPU
+/// time on the zoo (2026-12-22), the blocked forms took 3× the factorisation's
+/// instructions on the cart-pole (`NX = 4`), 1.4× and a 0.75× slower cold solve on the
+/// 3-mass chain (`NX = 9`), 1.1× but a 1.13× faster real-time iteration on the quadrotor
+/// (`NX = 12`), and ran the chains of 5 to 8 masses (`NX = 21…39`) 1.2–1.35× faster.
+pub const BLOCKED_FROM: usize = 12;
+
+/// Number of partial sums of [`dot`] (two 128-bit or one 256-bit vector of `f64`).
+pub const LANES: usize = 4;
+
 /// `Σ a_i b_i` over the length of `a` (`b` may be longer).
 ///
-/// The sum starts from the first product rather than from `0.0`: the addition `0.0 + x`
-/// only turns `−0.0` into `+0.0`, but as an IEEE operation the compiler must keep it,
-/// one instruction per dot product in the recursion's innermost loops.
+/// Below `2·LANES` entries the sum runs in order from the first product: the addition
+/// `0.0 + x` only turns `−0.0` into `+0.0`, but as an IEEE operation the compiler must keep
+/// it, one instruction per dot product in the recursion's innermost loops. From `2·LANES`
+/// entries on, [`LANES`] partial sums `s_l = Σ_{i ≡ l mod LANES} a_i b_i` over the leading
+/// multiple of `LANES` entries are combined as `(s_0 + s_2) + (s_1 + s_3)` and the
+/// remaining entries added in order.
 #[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len();
     let b = &b[..n];
-    let Some((&a0, a)) = a.split_first() else {
-        return 0.0;
-    };
-    let mut s = a0 * b[0];
-    for (x, y) in a.iter().zip(&b[1..]) {
+    if n < 2 * LANES {
+        let Some((&a0, a)) = a.split_first() else {
+            return 0.0;
+        };
+        let mut s = a0 * b[0];
+        for (x, y) in a.iter().zip(&b[1..]) {
+            s += x * y;
+        }
+        return s;
+    }
+    let body = n - n % LANES;
+    let (a_body, a_tail) = a.split_at(body);
+    let (b_body, b_tail) = b.split_at(body);
+    let mut lanes = [0.0; LANES];
+    for l in 0..LANES {
+        lanes[l] = a_body[l] * b_body[l];
+    }
+    for (x, y) in a_body[LANES..]
+        .chunks_exact(LANES)
+        .zip(b_body[LANES..].chunks_exact(LANES))
+    {
+        for l in 0..LANES {
+            lanes[l] += x[l] * y[l];
+        }
+    }
+    let mut s = (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]);
+    for (x, y) in a_tail.iter().zip(b_tail) {
         s += x * y;
     }
     s
@@ -37,6 +88,57 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `y += (x_0 c_0 + x_1 c_1) + (x_2 c_2 + x_3 c_3)` over the length of `y` (the columns
+/// `c_l` may be longer): four columns of a matrix–vector product at once, the register
+/// block of [`add_matrix_vector`] and of [`crate::linalg::is_positive_definite`].
+#[inline(always)]
+pub fn add_four_columns(x: [f64; 4], c: [&[f64]; 4], y: &mut [f64]) {
+    let n = y.len();
+    let (c0, c1, c2, c3) = (&c[0][..n], &c[1][..n], &c[2][..n], &c[3][..n]);
+    for i in 0..n {
+        y[i] += (x[0] * c0[i] + x[1] * c1[i]) + (x[2] * c2[i] + x[3] * c3[i]);
+    }
+}
+
+/// `y += A x` for the column-major `rows × x.len()` matrix `A` whose column `j` is
+/// `a[j·ld .. j·ld + rows]`; zero entries of `x` (structural zeros of a dynamics
+/// Jacobian) are skipped. From [`BLOCKED_FROM`] rows on, the columns with non-zero `x_j`
+/// are added four at a time ([`add_four_columns`]), the remaining ones one at a time.
+#[inline(always)]
+pub fn add_matrix_vector(a: &[f64], ld: usize, rows: usize, x: &[f64], y: &mut [f64]) {
+    let y = &mut y[..rows];
+    let column = |j: usize| &a[j * ld..j * ld + rows];
+    if rows < BLOCKED_FROM {
+        for (j, &xj) in x.iter().enumerate() {
+            if xj != 0.0 {
+                axpy(xj, column(j), y);
+            }
+        }
+        return;
+    }
+    let mut pending = [(0usize, 0.0f64); 4];
+    let mut count = 0;
+    for (j, &xj) in x.iter().enumerate() {
+        if xj == 0.0 {
+            continue;
+        }
+        pending[count] = (j, xj);
+        count += 1;
+        if count == 4 {
+            count = 0;
+            let [(j0, x0), (j1, x1), (j2, x2), (j3, x3)] = pending;
+            add_four_columns(
+                [x0, x1, x2, x3],
+                [column(j0), column(j1), column(j2), column(j3)],
+                y,
+            );
+        }
+    }
+    for &(j, xj) in &pending[..count] {
+        axpy(xj, column(j), y);
+    }
+}
+
 /// `out = a b` for column-major `a` (`m × k`) and `b` (`k × n`), `out` `m × n`; zero
 /// entries of `b` (structural zeros of a dynamics Jacobian) are skipped.
 #[inline(always)]
@@ -44,10 +146,17 @@ pub fn mul(a: &[f64], b: &[f64], out: &mut [f64], m: usize, k: usize) {
     let a = &a[..m * k];
     for (bj, oj) in b.chunks_exact(k).zip(out.chunks_exact_mut(m)) {
         oj.fill(0.0);
-        for (r, &brj) in bj.iter().enumerate() {
-            if brj != 0.0 {
-                axpy(brj, &a[r * m..(r + 1) * m], oj);
-            }
+        add_matrix_vector(a, m, m, bj, oj);
+    }
+}
+
+/// `out = aᵀ` for the column-major `m × n` matrix `a` (`out` is `n × m`, column-major).
+#[inline(always)]
+pub fn transpose(a: &[f64], m: usize, n: usize, out: &mut [f64]) {
+    let out = &mut out[..m * n];
+    for (j, aj) in a[..m * n].chunks_exact(m).enumerate() {
+        for (i, &v) in aj.iter().enumerate() {
+            out[j + i * n] = v;
         }
     }
 }
@@ -64,11 +173,7 @@ pub fn add_transpose_times(a: &[f64], v: &[f64], out: &mut [f64], m: usize) {
 /// of `v` are skipped.
 #[inline(always)]
 pub fn add_times(a: &[f64], v: &[f64], out: &mut [f64], m: usize) {
-    for (aj, &vj) in a.chunks_exact(m).zip(v) {
-        if vj != 0.0 {
-            axpy(vj, aj, out);
-        }
-    }
+    add_matrix_vector(a, m, m, v, out);
 }
 
 /// Copies the strictly lower triangle of the column-major `n × n` matrix `a` into its
@@ -298,6 +403,60 @@ mod tests {
             Pivots::Regularize(1e-10),
             &mut inverse
         ));
+    }
+
+    /// Deterministic values in `[-1, 1)`, a tenth of them zero (structural zeros).
+    fn values(n: usize, seed: u64) -> Vec<f64> {
+        let mut state = seed;
+        (0..n)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let v = ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+                if (state >> 7) % 10 == 0 {
+                    0.0
+                } else {
+                    v
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn blocked_kernels_agree_with_the_plain_sums() {
+        // Every length around the block sizes (4 columns, LANES partial sums).
+        for n in 0..=19 {
+            let (a, b) = (values(n, 1 + n as u64), values(n, 100 + n as u64));
+            let plain: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            assert!(
+                (dot(&a, &b) - plain).abs() <= 1e-14 * n as f64,
+                "dot, n = {n}"
+            );
+            for rows in [1, 3, 8, 13] {
+                let ld = rows + 2;
+                let m = values(ld * n, 7 + n as u64);
+                let mut y = values(rows, 9);
+                let mut want = y.clone();
+                for (j, &xj) in a.iter().enumerate() {
+                    for i in 0..rows {
+                        want[i] += m[i + j * ld] * xj;
+                    }
+                }
+                add_matrix_vector(&m, ld, rows, &a, &mut y);
+                for i in 0..rows {
+                    assert!((y[i] - want[i]).abs() <= 1e-14 * (n + 1) as f64);
+                }
+            }
+        }
+        let a = values(12, 3);
+        let mut t = vec![0.0; 12];
+        transpose(&a, 3, 4, &mut t);
+        for i in 0..3 {
+            for j in 0..4 {
+                assert_eq!(t[j + i * 4], a[i + j * 3]);
+            }
+        }
     }
 
     #[test]
