@@ -106,8 +106,8 @@ pub use solution::{
     Violation,
 };
 pub use sqp::{
-    Globalization, HessianApproximation, Regularization, SettingsError, SetupError, Sqp, SqpMode,
-    SqpSettings, WarmStart,
+    Globalization, HessianApproximation, PreparedQp, Regularization, SettingsError, SetupError,
+    Sqp, SqpMode, SqpSettings, WarmStart,
 };
 
 /// Special functions called by generated kernels (`sinc` and its derivatives), and

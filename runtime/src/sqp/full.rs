@@ -67,11 +67,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             }
 
             let t = Instant::now();
-            // Levenberg–Marquardt: μ = c · min(1, ‖∇L‖∞) fades with the stationarity
-            // residual, so the step tends to the Newton step (and its local quadratic
-            // convergence) as the iterate converges.
-            let damping = self.settings.damping * residuals.stationarity.min(1.0);
-            let loaded = self.load_qp(true, damping);
+            let loaded = self.load_qp(true, self.damping(&residuals));
             timing.qp_assembly += t.elapsed();
             if loaded.is_err() {
                 break SolveStatus::QpFailure;

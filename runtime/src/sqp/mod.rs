@@ -48,6 +48,7 @@ mod globalization;
 mod iterate;
 mod kkt;
 mod line_search;
+mod prepared;
 mod reduced_hessian;
 mod rti;
 mod settings;
@@ -56,6 +57,7 @@ use crate::clock::Instant;
 use core::fmt;
 
 pub use self::convexify::{decouple_fixed, Components};
+pub use self::prepared::PreparedQp;
 pub use self::reduced_hessian::ReducedHessian;
 pub use self::settings::{
     Globalization, HessianApproximation, Regularization, SettingsError, SqpMode, SqpSettings,
@@ -322,6 +324,8 @@ pub struct Sqp<M: Model, Q: QpSolver = DefaultQp> {
     settings: SqpSettings,
     dims: OcpDims,
     bounds: Bounds,
+    /// The structure the backend was built with.
+    structure: QpStructure,
     qp: Q,
     qp_solution: QpSolution,
     qp_buffers: QpBuffers,
@@ -543,6 +547,7 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
             },
             report: empty,
             bounds,
+            structure,
             ocp,
         })
     }
@@ -809,6 +814,17 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
         r.stationarity <= self.settings.tol_stationarity
             && r.primal_feasibility <= self.settings.tol_primal
             && r.complementarity <= self.settings.tol_complementarity
+    }
+
+    /// The Levenberg–Marquardt shift of the QP at an iterate with KKT residuals `r`:
+    /// `μ = c · min(1, ‖∇L‖∞)` in [`SqpMode::Full`] (`c` = [`SqpSettings::damping`]), 0 in
+    /// a real-time iteration. It fades with the stationarity residual, so the step tends to
+    /// the Newton step (and its local quadratic convergence) as the iterate converges.
+    fn damping(&self, r: &KktResiduals) -> f64 {
+        match self.settings.mode {
+            SqpMode::Full => self.settings.damping * r.stationarity.min(1.0),
+            SqpMode::RealTimeIteration => 0.0,
+        }
     }
 
     /// Convexifies the Hessian, fills the QP data at the iterate and loads it, with the

@@ -12,7 +12,11 @@ use crate::solution::{Solution, SolveError, SolveStatus, Timing};
 impl<M: Model, Q: QpSolver> Sqp<M, Q> {
     /// Real-time iteration, preparation phase: initialises the iterate for the coming
     /// sample (shifting the previous one), linearises there and loads the QP, all before
-    /// the new state is known. Idempotent until the next feedback.
+    /// the new state is known. Idempotent until the next feedback. [`Sqp::prepared_qp`]
+    /// shows the loaded QP until then.
+    ///
+    /// In [`crate::SqpMode::Full`] it does the same work, and the next [`Sqp::solve`]
+    /// starts from the prepared iterate (with `x_0` replaced by the state it is given).
     ///
     /// Returns `Err(status)` if the linearisation failed (`NonFiniteModel`) or the backend
     /// refused the data (`QpFailure`); the following [`Sqp::feedback`] then reports the
@@ -41,7 +45,9 @@ impl<M: Model, Q: QpSolver> Sqp<M, Q> {
                 &mut self.gradient_scratch,
             );
             let t = Instant::now();
-            let loaded = self.load_qp(false, 0.0);
+            // Zero in a real-time iteration; in full mode the shift of a following solve's
+            // first QP, which then is the prepared one (see `Sqp::prepared_qp`).
+            let loaded = self.load_qp(false, self.damping(&residuals));
             timing.qp_assembly = t.elapsed();
             loaded.map_err(|_| SolveStatus::QpFailure)
         } else {
