@@ -1,5 +1,5 @@
 //! The SQP solver: closed loops, nonlinear problems with known optima, statuses and errors,
-//! and the allocation-free solve loop.
+//! the allocation-free solve loop, and the view of the prepared QP.
 
 #[cfg(feature = "clarabel")]
 mod allocations;
@@ -8,6 +8,8 @@ mod closed_loop;
 mod maratos;
 #[cfg(feature = "clarabel")]
 mod nonlinear;
+#[cfg(feature = "clarabel")]
+mod prepared_qp;
 #[cfg(feature = "clarabel")]
 mod soft;
 #[cfg(feature = "clarabel")]
