@@ -20,7 +20,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 
 use nmpc::{ClarabelQp, Model, QpSolver, RiccatiQp, SqpMode};
-use support::{bench::selected, qp::first_qp, Replay};
+use support::bench::{first_qp_backend, selected};
+use support::Replay;
 
 /// The system allocator, counting calls and live bytes.
 struct Counting;
@@ -119,19 +120,7 @@ fn row<M: Model + Clone, Q: QpSolver>(r: &Replay<M>, label: &str, qp: Q::Setting
     }
     let solves = r.len().max(1) as f64;
     // The backend alone on the first QP of the solve after mid-loop.
-    let m = r.len() / 2;
-    for k in 0..=m {
-        r.solve(&mut sqp, k);
-    }
-    let previous = sqp.last_solution().expect("solved");
-    let owned = first_qp::<M, Q>(
-        &r.ocp_at(m + 1),
-        &r.settings,
-        &previous,
-        &r.states[(m + 1).min(r.len() - 1)],
-    );
-    let mut backend = Q::new(&owned.structure, &owned.data(), &qp).expect("QP set-up");
-    let mut out = owned.solution();
+    let (mut backend, mut out) = first_qp_backend::<M, Q>(r, &mut sqp, r.len() / 2, &qp);
     backend.solve(None, &mut out);
     let s0 = snapshot();
     backend.solve(None, &mut out);

@@ -7,7 +7,8 @@
 //! - `<scenario>/<backend>/rti`: one real-time iteration (preparation + feedback) at the
 //!   recorded states, in order;
 //! - `<scenario>/<backend>/qp_solve`: the backend alone on the first QP of a warm-started
-//!   solve from the middle of the loop (`support::qp`);
+//!   solve from the middle of the loop, as the solver prepared it
+//!   (`support::bench::first_qp_backend`);
 //!
 //! and per scenario (model):
 //! - `<scenario>/kernel/{stage_values, stage_derivatives, terminal_values,

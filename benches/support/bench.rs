@@ -6,11 +6,12 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::Criterion;
+use nmpc::qp::QpSolution;
 use nmpc::{
-    ClarabelQp, Model, QpSolver, RiccatiQp, SqpMode, StageDerivatives, TerminalDerivatives,
+    ClarabelQp, Model, QpSolver, RiccatiQp, Sqp, SqpMode, StageDerivatives, TerminalDerivatives,
 };
 
-use super::{qp::first_qp, Clock, LoopStats, Replay};
+use super::{Clock, LoopStats, Replay};
 
 /// Whether the scenario's set-up should run: any filter argument of `cargo bench -- …`
 /// that is a prefix-free substring of the scenario name, or none at all.
@@ -88,17 +89,8 @@ pub fn backend<M: Model + Clone, Q: QpSolver>(
         })
     });
 
-    // The QP of the first iteration of solve m + 1, after solve m, at mid-loop.
     let m = r.len() / 2;
-    for k in 0..=m {
-        r.solve(&mut sqp, k);
-    }
-    let previous = sqp.last_solution().expect("solved");
-    let ocp = r.ocp_at(m + 1);
-    let x_hat = &r.states[(m + 1).min(r.len() - 1)];
-    let owned = first_qp::<M, Q>(&ocp, &r.settings, &previous, x_hat);
-    let mut backend = Q::new(&owned.structure, &owned.data(), &qp).expect("QP set-up");
-    let mut out = owned.solution();
+    let (mut backend, mut out) = first_qp_backend::<M, Q>(r, &mut sqp, m, &qp);
     let status = backend.solve(None, &mut out);
     println!(
         "{} / {label} QP alone (first QP of solve {}): {status:?}, {} iterations",
@@ -115,6 +107,34 @@ pub fn backend<M: Model + Clone, Q: QpSolver>(
             clock.elapsed()
         })
     });
+}
+
+/// A new backend `Q` (built by [`QpSolver::new`], with settings `qp`) holding the first QP
+/// of the warm-started full solve `m + 1` of the loop, and solution storage for it.
+///
+/// `sqp` (in [`SqpMode::Full`]) re-solves the loop up to solve `m`, then prepares solve
+/// `m + 1` with its parameters ([`nmpc::Sqp::prepare`]: the shifted iterate, linearised,
+/// convexified as a full solve does): the prepared QP ([`nmpc::Sqp::prepared_qp`]) is the
+/// first QP that solve `m + 1` would load if `x(m + 1)` were the predicted `x_0` (then
+/// `r_0 = 0`). The prediction differs from the loop's `x(m + 1)` only by solve `m`'s
+/// tolerances, and where the loop's plant integrates more finely than the model (chapter
+/// 4), by the model's discretisation error over one interval.
+pub fn first_qp_backend<M: Model + Clone, Q: QpSolver>(
+    r: &Replay<M>,
+    sqp: &mut Sqp<M, Q>,
+    m: usize,
+    qp: &Q::Settings,
+) -> (Q, QpSolution) {
+    for k in 0..=m {
+        r.solve(sqp, k);
+    }
+    r.set_params(sqp, m + 1);
+    if let Err(status) = sqp.prepare() {
+        panic!("{}: preparing solve {}: {status:?}", r.name, m + 1);
+    }
+    let prepared = sqp.prepared_qp().expect("a successful preparation");
+    let backend = Q::new(prepared.structure, &prepared.data, qp).expect("QP set-up");
+    (backend, QpSolution::new(&prepared.structure.dims))
 }
 
 /// The kernel benchmarks of a scenario's model, at stage N/2 of the solution of the solve

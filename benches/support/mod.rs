@@ -1,5 +1,6 @@
 //! What every benchmark of the root package shares: the thesis scenarios as recorded closed
-//! loops ([`Replay`]), the clock, and the QP of one SQP iteration ([`qp`]).
+//! loops ([`Replay`]), the clock, and the benchmarks themselves ([`bench`], where the QP of
+//! one SQP iteration comes from the solver, [`bench::first_qp_backend`]).
 //!
 //! # Recorded closed loops
 //! A [`Replay`] is one closed loop of a chapter's scenario, run once at set-up with the
@@ -14,7 +15,6 @@
 #![allow(dead_code)]
 
 pub mod bench;
-pub mod qp;
 
 use std::time::Duration;
 
