@@ -79,7 +79,7 @@ pub mod clock;
 pub mod closed_loop;
 pub mod controller;
 pub mod layout;
-pub mod linalg;
+pub(crate) mod linalg;
 pub mod model;
 pub mod ocp;
 pub mod qp;

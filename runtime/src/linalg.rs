@@ -363,6 +363,7 @@ fn cholesky_succeeds(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
 }
 
 /// `out = V diag(λ) Vᵀ` for an `n × n` column-major `v`; `out` is `n²`, column-major.
+#[cfg(test)]
 pub fn reconstruct(v: &[f64], lambda: &[f64], n: usize, out: &mut [f64]) {
     for j in 0..n {
         for i in 0..=j {

@@ -56,19 +56,18 @@ mod settings;
 use crate::clock::Instant;
 use core::fmt;
 
-pub use self::convexify::{decouple_fixed, Components};
 pub use self::prepared::PreparedQp;
-pub use self::reduced_hessian::ReducedHessian;
 pub use self::settings::{
     Globalization, HessianApproximation, Regularization, SettingsError, SqpMode, SqpSettings,
     WarmStart,
 };
 
-use self::convexify::{with_diagonal, BlockConvexifier};
+use self::convexify::{decouple_fixed, with_diagonal, BlockConvexifier};
 use self::evaluation::{Linearization, Values};
 use self::globalization::Globalizer;
 use self::iterate::{Bounds, Iterate, Tail};
 use self::line_search::Trial;
+use self::reduced_hessian::ReducedHessian;
 use crate::layout::OcpDims;
 use crate::model::{Model, Sparsity};
 use crate::ocp::{BoundKind, Ocp, OcpError};

@@ -30,7 +30,9 @@ use crate::prelude::*;
 use crate::layout::OcpDims;
 use crate::model::Model;
 use crate::qp::riccati::recursion::{Pivots, Recursion};
-use crate::qp::riccati::shape::{Dynamic, Fixed, Shape};
+#[cfg(test)]
+use crate::qp::riccati::shape::Dynamic;
+use crate::qp::riccati::shape::{Fixed, Shape};
 
 /// The test's storage, sized at set-up: the factorisation is the Riccati backend's own
 /// recursion (`qp::riccati::recursion`) with strict pivots, so the test costs one of
@@ -47,6 +49,7 @@ pub struct ReducedHessian {
 
 impl ReducedHessian {
     /// Storage for problems of dimensions `d`.
+    #[cfg(test)]
     pub fn new(d: &OcpDims) -> Self {
         Self::with_shape::<Dynamic>(d)
     }
@@ -71,6 +74,7 @@ impl ReducedHessian {
     /// `d_j` of every `M_uu,k` above `max(floor, 10⁻⁸·(M_uu,k)_jj)`. `fixed(i)` says
     /// whether variable `w_i` (stage `k`'s control `j` is `w_{k·NZ+NX+j}`) is fixed.
     /// Non-finite data fails the test.
+    #[cfg(test)]
     pub fn is_positive_definite(
         &mut self,
         hessian: &[f64],
