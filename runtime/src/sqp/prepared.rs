@@ -11,17 +11,21 @@ use crate::qp::{QpData, QpSolver, QpStructure};
 /// prepared iterate `w` ([`PreparedQp::point`]),
 ///
 /// ```text
-/// H_k  = ∇²_{z_k}(ℓ_k − λ_{k+1}ᵀ f_k + ν_kᵀ g_k)   (multipliers zero for CostOnly),
-///        plus μ I (SqpSettings::damping, full SQP only), couplings of variables fixed
-///        by equal bounds dropped, convexified (Regularization),
-/// g    = ∇J(w),   [A_k | B_k] = ∂f_k/∂(x_k, u_k),   G_k = ∂g_k/∂z_k,   G_T = ∂g_T/∂x_N,
+/// H_k  = ∇²_{z_k}(ℓ_k − λ_{k+1}ᵀ f_k + ν_kᵀ g_k),   H_N = ∇²_{x_N}(F + ν_Tᵀ g_T)
+///        (multipliers zero for CostOnly), plus μ I (SqpSettings::damping, full SQP
+///        only), couplings of variables fixed by equal bounds dropped, convexified
+///        (Regularization; in full mode only where SqpSettings::reduced_hessian_test
+///        asks for it),
+/// g    = ∇J(w) with J = Σ_k ℓ_k + F,   [A_k | B_k] = ∂f_k/∂(x_k, u_k),
+/// G_k  = ∂g_k/∂z_k,   G_T = ∂g_T/∂x_N,
 /// r_0  = 0,   r_{k+1} = f_k(x_k, u_k) − x_{k+1},
 /// lower = w_lo − w,   upper = w_hi − w,   g_lo − g_k(z_k) ≤ G_k Δz_k ≤ g_hi − g_k(z_k),
 /// g_T,lo − g_T(x_N) ≤ G_T Δx_N ≤ g_T,hi − g_T(x_N),
 /// ```
 ///
-/// with the iterate's multipliers `λ, ν`, and each bound relative to the iterate (an
-/// infinite side stays infinite; sides not finite in the [`QpStructure`] are ignored).
+/// with the iterate's multipliers `λ, ν`, each bound relative to the iterate (an
+/// infinite side stays infinite; sides not finite in the [`QpStructure`] are ignored), and
+/// the soft-constraint weights of the problem.
 /// `r_0 = 0` because the state `x̂` is not known when the QP is prepared:
 /// [`Sqp::feedback`] replaces it by `x̂ − x_0` and solves. The data are exactly what the
 /// backend received in its last [`QpSolver::update`], and `structure` what it was built
