@@ -81,7 +81,7 @@ pub mod clock;
 pub mod closed_loop;
 pub mod controller;
 pub mod layout;
-pub mod linalg;
+pub(crate) mod linalg;
 pub mod model;
 pub mod ocp;
 pub mod qp;
@@ -108,8 +108,8 @@ pub use solution::{
     Violation,
 };
 pub use sqp::{
-    Globalization, HessianApproximation, Regularization, SettingsError, SetupError, Sqp, SqpMode,
-    SqpSettings, WarmStart,
+    Globalization, HessianApproximation, PreparedQp, Regularization, SettingsError, SetupError,
+    Sqp, SqpMode, SqpSettings, WarmStart,
 };
 
 /// Special functions called by generated kernels (`sinc` and its derivatives), and
