@@ -102,8 +102,9 @@ pub fn add_four_columns(x: [f64; 4], c: [&[f64]; 4], y: &mut [f64]) {
 
 /// `y += A x` for the column-major `rows × x.len()` matrix `A` whose column `j` is
 /// `a[j·ld .. j·ld + rows]`; zero entries of `x` (structural zeros of a dynamics
-/// Jacobian) are skipped. From [`BLOCKED_FROM`] rows on, the columns with non-zero `x_j`
-/// are added four at a time ([`add_four_columns`]), the remaining ones one at a time.
+/// Jacobian) are skipped. From [`BLOCKED_FROM`] rows on, the columns are added four at a
+/// time ([`add_four_columns`]; a group whose four `x_j` are zero is skipped), the last
+/// `x.len() mod 4` one at a time.
 #[inline(always)]
 pub fn add_matrix_vector(a: &[f64], ld: usize, rows: usize, x: &[f64], y: &mut [f64]) {
     let y = &mut y[..rows];
@@ -116,26 +117,25 @@ pub fn add_matrix_vector(a: &[f64], ld: usize, rows: usize, x: &[f64], y: &mut [
         }
         return;
     }
-    let mut pending = [(0usize, 0.0f64); 4];
-    let mut count = 0;
-    for (j, &xj) in x.iter().enumerate() {
-        if xj == 0.0 {
+    let mut groups = x.chunks_exact(4);
+    for (g, xs) in (&mut groups).enumerate() {
+        // A group of four structural zeros is skipped; zeros inside a group cost a
+        // multiplication each, less than sorting them out.
+        if xs.iter().all(|&v| v == 0.0) {
             continue;
         }
-        pending[count] = (j, xj);
-        count += 1;
-        if count == 4 {
-            count = 0;
-            let [(j0, x0), (j1, x1), (j2, x2), (j3, x3)] = pending;
-            add_four_columns(
-                [x0, x1, x2, x3],
-                [column(j0), column(j1), column(j2), column(j3)],
-                y,
-            );
-        }
+        let j = 4 * g;
+        add_four_columns(
+            [xs[0], xs[1], xs[2], xs[3]],
+            [column(j), column(j + 1), column(j + 2), column(j + 3)],
+            y,
+        );
     }
-    for &(j, xj) in &pending[..count] {
-        axpy(xj, column(j), y);
+    let tail = x.len() - groups.remainder().len();
+    for (j, &xj) in groups.remainder().iter().enumerate() {
+        if xj != 0.0 {
+            axpy(xj, column(tail + j), y);
+        }
     }
 }
 
