@@ -11,7 +11,7 @@ use nmpc::{
     ClarabelQp, Model, QpSolver, RiccatiQp, Sqp, SqpMode, StageDerivatives, TerminalDerivatives,
 };
 
-use super::{Clock, LoopStats, Replay};
+use super::{thread_cpu_time, Clock, LoopStats, Replay};
 
 /// Whether the scenario's set-up should run: any filter argument of `cargo bench -- …`
 /// that is a prefix-free substring of the scenario name, or none at all.
@@ -58,16 +58,26 @@ pub fn backend<M: Model + Clone, Q: QpSolver>(
     let mut rti = r.solver::<Q>(qp.clone(), SqpMode::RealTimeIteration);
     let mut stats = LoopStats::default();
     for n in 0..r.len() {
+        let start = thread_cpu_time();
         let sol = r.rti(&mut rti, n);
+        stats.cpu.push(thread_cpu_time().saturating_sub(start));
         stats.solves += 1;
         stats.total += sol.timing.total;
         stats.iterations += sol.iterations;
+        stats.qp_iterations += u64::from(sol.qp_iterations);
     }
     println!(
-        "{} / {label} RTI: mean feedback {:.1} µs over {} steps",
+        "{} / {label} RTI: {} steps, QP its/step {:.1}; CPU µs per step (prepare + feedback): \
+         median {:.1}, max {:.1} (step 0, after a reset: {:.1})",
         r.name,
-        stats.total.as_secs_f64() * 1e6 / stats.solves as f64,
-        stats.solves
+        stats.solves,
+        stats.qp_iterations as f64 / stats.solves.max(1) as f64,
+        stats.cpu_quantile(0.5),
+        stats.cpu_quantile(1.0),
+        stats
+            .cpu
+            .first()
+            .map_or(f64::NAN, |d| d.as_secs_f64() * 1e6),
     );
     let mut n = 0;
     c.bench_function(&format!("{}/{label}/rti", r.name), |b| {

@@ -177,6 +177,8 @@ pub struct LoopStats {
     pub failures: usize,
     /// SQP iterations, summed.
     pub iterations: usize,
+    /// SQP iterations of the first solve (the cold start of a loop).
+    pub first_iterations: usize,
     /// QP iterations, summed.
     pub qp_iterations: u64,
     /// Largest |V − V_recorded| / max(|V_recorded|, 1e-300).
@@ -197,6 +199,9 @@ pub struct LoopStats {
 
 impl LoopStats {
     fn add(&mut self, sol: &Solution<'_>, recorded: f64) {
+        if self.solves == 0 {
+            self.first_iterations = sol.iterations;
+        }
         self.solves += 1;
         if !matches!(
             sol.status,
@@ -235,13 +240,17 @@ impl LoopStats {
     pub fn summary(&self) -> String {
         let n = self.solves.max(1) as f64;
         let us = |d: Duration| d.as_secs_f64() * 1e6 / n;
+        let cold = self.cpu.first().map_or(f64::NAN, |d| d.as_secs_f64() * 1e6);
         format!(
-            "{} solves, {} not converged, SQP its/solve {:.2}, QP its/QP {:.1}, \
+            "{} solves, {} not converged, cold start (solve 0) {} SQP its in {:.1} µs CPU, \
+             SQP its/solve {:.2}, QP its/QP {:.1}, \
              max rel. deviation from the recorded V_N {:.1e}; CPU µs per solve: median {:.1}, \
              p90 {:.1}, max {:.1}; mean µs: total {:.1} = model {:.1} \
              + QP assembly {:.1} + QP solve {:.1} + globalisation {:.1} (+ rest {:.1})",
             self.solves,
             self.failures,
+            self.first_iterations,
+            cold,
             self.iterations as f64 / n,
             self.qp_iterations as f64 / self.iterations.max(1) as f64,
             self.max_relative_deviation,
