@@ -18,8 +18,11 @@
 //! `q̃ = r_d + Σ γ a` (block diagonal, because every row involves one stage), which the
 //! Riccati recursion (`recursion`) solves in `O(N (NX+NU)³)`. It is factorised once per
 //! iteration and reused for the corrector, whose right-hand side only needs the vector
-//! sweeps. Every residual is evaluated from the iterate (not updated from the steps), so
-//! the regularisations of the recursion (`dense::cholesky`'s pivot floor, the equality
+//! sweeps. Each step goes a fraction of the way to the boundary of the positive orthant,
+//! and no further than the minimum of `μ` along the direction
+//! (`Rows::limit_to_complementarity_minimum`; without it Mehrotra's method can cycle).
+//! Every residual is evaluated from the iterate (not updated from the steps), so the
+//! regularisations of the recursion (`dense::cholesky`'s pivot floor, the equality
 //! rows' `δ`) only perturb the Newton directions, never the solution.
 //!
 //! # Limits
@@ -310,6 +313,10 @@ impl RiccatiQp {
             // saves (measured along the benchmark loops: QP iterations per full SQP
             // solve 7.5 -> 4.8 on the holonomic robot, 19.4 -> 9.2 on the Lagrangian arm).
             let alpha = (fraction.max(1.0 - r.mu) * self.rows.max_step()).min(1.0);
+            // No further than the minimum of `μ` along the direction (see
+            // `Rows::limit_to_complementarity_minimum`: without it Mehrotra's method can
+            // cycle on a QP whose Hessian is small against its barrier terms).
+            let alpha = self.rows.limit_to_complementarity_minimum(alpha);
             self.take_step(alpha);
         }
         // The last step may have converged.

@@ -841,6 +841,55 @@ impl Rows {
     pub fn max_step(&self) -> f64 {
         self.step_limit
     }
+    /// The step along the current directions, at most `alpha`, to the minimum of the
+    /// complementarity on the segment.
+    ///
+    /// Along the step `μ(α) = μ + aα + bα²` is a quadratic with `a = (sᵀΔλ + λᵀΔs)/m`
+    /// and `b = ΔsᵀΔλ/m` (`m` pairs, soft ones included). For a Newton direction from an
+    /// iterate whose primal and dual residuals are zero, its equations
+    /// (`HΔy + EᵀΔπ + Σ a(σΔλ + Δη) = 0`, `EΔy = 0`, `Δs = −σaᵀΔy`, `aᵀΔy = δΔη`) give
+    /// `ΔsᵀΔλ = ΔyᵀHΔy + δ‖Δη‖²` (plus the soft slacks' `Z Δt²`), non-negative since `Δy`
+    /// satisfies the dynamics, on which the QP is convex. So `μ(α)` is convex, and its
+    /// minimiser `α* = −a/(2b)` can lie well inside the step to the boundary: a longer
+    /// step raises the complementarity again. A QP whose Hessian is small against its
+    /// barrier terms does this at every iteration (a CSTR whose coolant temperature is
+    /// penalised by `≈ 2·10⁻⁴ (ΔT_c)²` over a 90 K box): the iterate overshoots from near
+    /// one bound of a state to near the other, the stale multiplier of the side it left
+    /// pulls it back, and Mehrotra's method settles into a cycle of period four with
+    /// `μ ≈ 10⁻²` and every residual at rounding, until the iteration limit. Stopping at
+    /// `α*` is never worse for `μ` than the longer step, and it breaks the cycle.
+    ///
+    /// With non-zero residuals `b` may have either sign. The step is kept where `μ(α)` is
+    /// not convex (`b ≤ 0`) or does not decrease at first (`a ≥ 0`), where a shorter step
+    /// would only hold back the residuals, which shrink by `1 − α`; elsewhere it is cut
+    /// at `α*` too, which along the benchmark loops cost no iterations (see
+    /// `RiccatiQp::interior_point`).
+    pub fn limit_to_complementarity_minimum(&self, alpha: f64) -> f64 {
+        let m = self.sides;
+        let (s, l, ds, dl) = (
+            &self.s[..m],
+            &self.lambda[..m],
+            &self.ds[..m],
+            &self.dlambda[..m],
+        );
+        let (mut slope, mut curvature) = (0.0, 0.0);
+        for i in 0..m {
+            slope += s[i] * dl[i] + l[i] * ds[i];
+            curvature += ds[i] * dl[i];
+        }
+        if self.soft.count > 0 {
+            let (a, b) = self.soft.complementarity_slope_curvature();
+            slope += a;
+            curvature += b;
+        }
+        // `−a < 2bα` is `α* < α` without a division (`b > 0`).
+        if curvature > 0.0 && slope < 0.0 && -slope < 2.0 * curvature * alpha {
+            -slope / (2.0 * curvature)
+        } else {
+            alpha
+        }
+    }
+
     /// `μ` after a step of length `alpha` along the current directions.
     pub fn mu_after(&self, alpha: f64) -> f64 {
         let m = self.sides;

@@ -374,6 +374,21 @@ impl SoftSides {
         sum
     }
 
+    /// The coefficients `(Σ sΔλ + λΔs + tΔκ + κΔt, Σ ΔsΔλ + ΔtΔκ)` of
+    /// [`SoftSides::complementarity_after`] as a quadratic in `α` (its slope at `α = 0` and
+    /// its curvature).
+    pub fn complementarity_slope_curvature(&self) -> (f64, f64) {
+        let (mut slope, mut curvature) = (0.0, 0.0);
+        for i in 0..self.count {
+            slope += self.s[i] * self.dlambda[i]
+                + self.lambda[i] * self.ds[i]
+                + self.t[i] * self.dkappa[i]
+                + self.kappa[i] * self.dt[i];
+            curvature += self.ds[i] * self.dlambda[i] + self.dt[i] * self.dkappa[i];
+        }
+        (slope, curvature)
+    }
+
     /// `Σ sλ + tκ`.
     pub fn complementarity(&self) -> f64 {
         (0..self.count)
