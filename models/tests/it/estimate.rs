@@ -247,11 +247,13 @@ fn cstr_estimate_on_its_operating_box_as_certify_model_runs_it() {
         Default::default(),
     )
     .unwrap();
-    // Failures happen here: with the Riccati backend 25, 11 and 1 of the 200 samples end
-    // in `QpFailure` at k = 3, 4, 5 (hot, diluted states whose trajectories meet
-    // T ≤ 355 K; clarabel solves them, and no interior-point iteration limit helps), and
-    // with more samples a few corners of X cannot keep x_1 in X (`Infeasible`). Whatever
-    // fails is counted and left out.
+    // Whatever fails is counted and left out. With more samples a few corners of X cannot
+    // keep x_1 in X (`Infeasible`); these 200 all solve, at every horizon. (Until the
+    // Riccati backend stopped its steps at the minimum of μ along the direction, 25, 11
+    // and 1 of them ended in `QpFailure` at k = 3, 4, 5: hot, diluted states whose
+    // trajectories meet T ≤ 355 K, on whose first QP Mehrotra's method cycled; see
+    // `qp_backends`.)
+    assert_eq!(e.failed_solves(), 0, "{:?}", e.horizons);
     assert_failures_counted(&e);
     let problem = |k: usize| {
         ControllerConfig {
