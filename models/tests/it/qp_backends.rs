@@ -220,7 +220,7 @@ fn riccati_solves_the_cstr_qp_on_which_mehrotra_cycled() {
         first.iterations
     );
     let v = first.clarabel_objective;
-    // Measured: 3·10⁻¹⁷ and 2.5·10⁻⁷ (on Δu ≈ 20 K).
+    // Measured: 1·10⁻¹⁶ and 5.8·10⁻⁷ (on Δu ≈ 20 K), in 18 iterations.
     assert!(
         (first.riccati_objective - v).abs() <= 1e-10 * (1.0 + v.abs()),
         "{} against {v}",

@@ -242,12 +242,16 @@ impl RiccatiQp {
         self.rows.take_step(alpha);
     }
 
-    fn converged(&self, r: &Residuals) -> bool {
+    /// Whether the primal and dual residuals are within `tol_feas` (relative to the data).
+    fn feasible(&self, r: &Residuals) -> bool {
         let tol = self.settings.tol_feas;
         r.dual <= tol * self.scale_gradient
             && r.dynamics <= tol * self.scale_residual
             && r.rows <= tol * self.scale_rhs
-            && r.mu <= self.settings.tol_gap
+    }
+
+    fn converged(&self, r: &Residuals) -> bool {
+        self.feasible(r) && r.mu <= self.settings.tol_gap
     }
 
     fn interior_point(&mut self, deadline: Option<Instant>, iterations: &mut u32) -> QpStatus {
@@ -313,10 +317,22 @@ impl RiccatiQp {
             // saves (measured along the benchmark loops: QP iterations per full SQP
             // solve 7.5 -> 4.8 on the holonomic robot, 19.4 -> 9.2 on the Lagrangian arm).
             let alpha = (fraction.max(1.0 - r.mu) * self.rows.max_step()).min(1.0);
-            // No further than the minimum of `μ` along the direction (see
-            // `Rows::limit_to_complementarity_minimum`: without it Mehrotra's method can
-            // cycle on a QP whose Hessian is small against its barrier terms).
-            let alpha = self.rows.limit_to_complementarity_minimum(alpha);
+            // Once the residuals are within their tolerances, no further than the minimum
+            // of `μ` along the direction (see `Rows::limit_to_complementarity_minimum`:
+            // without it Mehrotra's method can cycle on a QP whose Hessian is small
+            // against its barrier terms, as on 37 of the CSTR estimate's 600 cold solves
+            // at k = 3, 4, 5). Only then: cutting every step at the minimum also solves
+            // those, but costs iterations along the benchmark loops (`benches/profile.rs`,
+            // interior-point iterations per full solve / per real-time iteration:
+            // sinusoid 2.56 → 2.82 / 3.11 → 3.14, square 11.47 → 12.51 / 9.84 → 10.44,
+            // ch. 4 robot with free orientation 1.94 → 2.06 / 1.44 → 1.54, Newton–Euler arm
+            // 1.42 → 1.57 per real-time iteration), where cutting once feasible changes
+            // only the square's full solves, 11.47 → 11.44, with Σ V_N equal to 10⁻¹⁶.
+            let alpha = if self.feasible(&r) {
+                self.rows.limit_to_complementarity_minimum(alpha)
+            } else {
+                alpha
+            };
             self.take_step(alpha);
         }
         // The last step may have converged.

@@ -859,11 +859,12 @@ impl Rows {
     /// `μ ≈ 10⁻²` and every residual at rounding, until the iteration limit. Stopping at
     /// `α*` is never worse for `μ` than the longer step, and it breaks the cycle.
     ///
-    /// With non-zero residuals `b` may have either sign. The step is kept where `μ(α)` is
-    /// not convex (`b ≤ 0`) or does not decrease at first (`a ≥ 0`), where a shorter step
-    /// would only hold back the residuals, which shrink by `1 − α`; elsewhere it is cut
-    /// at `α*` too, which along the benchmark loops cost no iterations (see
-    /// `RiccatiQp::interior_point`).
+    /// The caller applies this only once the primal and dual residuals are within their
+    /// tolerances, where the argument holds: with larger residuals `b` may have either
+    /// sign, and a shorter step also holds back the residuals, which shrink by `1 − α`
+    /// (cutting at `α*` there too cost interior-point iterations along the benchmark
+    /// loops, see `RiccatiQp::interior_point`). The step is kept where `μ(α)` is not
+    /// convex (`b ≤ 0`) or does not decrease at first (`a ≥ 0`).
     pub fn limit_to_complementarity_minimum(&self, alpha: f64) -> f64 {
         let m = self.sides;
         let (s, l, ds, dl) = (
