@@ -320,14 +320,15 @@ impl RiccatiQp {
             // Once the residuals are within their tolerances, no further than the minimum
             // of `μ` along the direction (see `Rows::limit_to_complementarity_minimum`:
             // without it Mehrotra's method can cycle on a QP whose Hessian is small
-            // against its barrier terms, as on 37 of the CSTR estimate's 600 cold solves
-            // at k = 3, 4, 5). Only then: cutting every step at the minimum also solves
-            // those, but costs iterations along the benchmark loops (`benches/profile.rs`,
-            // interior-point iterations per full solve / per real-time iteration:
-            // sinusoid 2.56 → 2.82 / 3.11 → 3.14, square 11.47 → 12.51 / 9.84 → 10.44,
-            // ch. 4 robot with free orientation 1.94 → 2.06 / 1.44 → 1.54, Newton–Euler arm
-            // 1.42 → 1.57 per real-time iteration), where cutting once feasible changes
-            // only the square's full solves, 11.47 → 11.44, with Σ V_N equal to 10⁻¹⁶.
+            // against its barrier terms, as on 43 of the 600 cold solves from the CSTR
+            // estimate's samples at k = 3, 4, 5). Only then: cutting every step at the
+            // minimum also solves those, but costs iterations along the benchmark loops
+            // (`benches/profile.rs`, interior-point iterations per full solve / per
+            // real-time iteration: sinusoid 2.56 → 2.82 / 3.11 → 3.14, square 11.47 →
+            // 12.51 / 9.84 → 10.44, ch. 4 robot with free orientation 1.94 → 2.06 / 1.44 →
+            // 1.54, Newton–Euler arm 1.42 → 1.57 per real-time iteration), where cutting
+            // once feasible changes only the square's full solves, 11.47 → 11.44, with
+            // Σ V_N equal to 2·10⁻¹⁶ relative (benches/RESULTS.md).
             let alpha = if self.feasible(&r) {
                 self.rows.limit_to_complementarity_minimum(alpha)
             } else {
