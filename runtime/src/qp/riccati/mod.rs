@@ -19,8 +19,9 @@
 //! Riccati recursion (`recursion`) solves in `O(N (NX+NU)³)`. It is factorised once per
 //! iteration and reused for the corrector, whose right-hand side only needs the vector
 //! sweeps. Each step goes a fraction of the way to the boundary of the positive orthant,
-//! and no further than the minimum of `μ` along the direction
-//! (`Rows::limit_to_complementarity_minimum`; without it Mehrotra's method can cycle).
+//! and, once the residuals are within their tolerances, no further than the minimum of `μ`
+//! along the direction (`Rows::limit_to_complementarity_minimum`; without it Mehrotra's
+//! method can cycle).
 //! Every residual is evaluated from the iterate (not updated from the steps), so the
 //! regularisations of the recursion (`dense::cholesky`'s pivot floor, the equality
 //! rows' `δ`) only perturb the Newton directions, never the solution.
