@@ -264,15 +264,25 @@ pub enum Pivots {
     /// Fail unless every pivot exceeds `max(floor, 10⁻⁸ · A_jj)`: a test of positive
     /// definiteness with a margin (see `sqp::reduced_hessian`).
     Require(f64),
+    /// Fail unless every pivot is positive: the plain test of positive definiteness (the
+    /// convexifier's, see [`crate::linalg::is_positive_definite`]).
+    Positive,
 }
 
 /// In-place Cholesky factorisation `A = L Lᵀ` of the `n × n` block at (`offset`,
 /// `offset`) of a column-major matrix with leading dimension `ld`, reading and writing
 /// the lower triangle only, and `1 / L[j, j]` into `inverse_diagonal` (`n` entries; the
-/// columns are scaled by it too, one division per column).
+/// columns are scaled by it too, one division per column). The one Cholesky kernel of
+/// the runtime: the Riccati recursion's control blocks and the convexifier's test
+/// ([`crate::linalg::is_positive_definite`]).
 ///
-/// Small pivots are treated as `pivots` says. Returns `false`, leaving the factor
-/// unusable, for a pivot that is not finite and for one that `pivots` rejects.
+/// Left-looking by columns: column `j` from the diagonal down receives
+/// `A_·j −= Σ_{k<j} L_·k L_jk`, four columns `k` at a time ([`add_four_columns`]; the
+/// remaining `j mod 4` one at a time, in order), then its pivot is tested, so a matrix that
+/// fails costs only the columns up to its first failing pivot. Every inner loop runs down
+/// a contiguous column. Small pivots are treated as `pivots` says. Returns `false`,
+/// leaving the factor unusable, for a pivot that is not finite and for one that `pivots`
+/// rejects.
 #[inline(always)]
 pub fn cholesky(
     a: &mut [f64],
@@ -284,13 +294,34 @@ pub fn cholesky(
 ) -> bool {
     let inverse_diagonal = &mut inverse_diagonal[..n];
     for j in 0..n {
-        let cj = offset + j + (offset + j) * ld;
-        let diagonal = a[cj];
-        let mut d = diagonal;
-        for k in 0..j {
-            let ljk = a[offset + j + (offset + k) * ld];
-            d -= ljk * ljk;
+        let (left, right) = a.split_at_mut((offset + j) * ld);
+        let col_j = &mut right[offset + j..offset + n];
+        // Column k of L from row j down, and L[j, k].
+        let column =
+            |k: usize| &left[(offset + k) * ld + offset + j..(offset + k) * ld + offset + n];
+        let coefficient = |k: usize| left[(offset + k) * ld + offset + j];
+        let diagonal = col_j[0];
+        let mut k = 0;
+        while k + 4 <= j {
+            add_four_columns(
+                [
+                    -coefficient(k),
+                    -coefficient(k + 1),
+                    -coefficient(k + 2),
+                    -coefficient(k + 3),
+                ],
+                [column(k), column(k + 1), column(k + 2), column(k + 3)],
+                col_j,
+            );
+            k += 4;
         }
+        for k in k..j {
+            let f = coefficient(k);
+            for (x, &l) in col_j.iter_mut().zip(column(k)) {
+                *x -= l * f;
+            }
+        }
+        let mut d = col_j[0];
         if !d.is_finite() {
             return false;
         }
@@ -309,17 +340,18 @@ pub fn cholesky(
                     return false;
                 }
             }
+            Pivots::Positive => {
+                if d <= 0.0 {
+                    return false;
+                }
+            }
         }
         let d = d.sqrt();
         let inverse = 1.0 / d;
-        a[cj] = d;
+        col_j[0] = d;
         inverse_diagonal[j] = inverse;
-        for i in j + 1..n {
-            let mut s = a[offset + i + (offset + j) * ld];
-            for k in 0..j {
-                s -= a[offset + i + (offset + k) * ld] * a[offset + j + (offset + k) * ld];
-            }
-            a[offset + i + (offset + j) * ld] = s * inverse;
+        for x in &mut col_j[1..] {
+            *x *= inverse;
         }
     }
     true

@@ -3,7 +3,7 @@
 #[allow(unused_imports)] // only `FloatMath`, unused where `std` is linked
 use crate::prelude::*;
 
-use crate::dense::add_four_columns;
+use crate::dense::{cholesky, Pivots};
 
 /// Maximum implicit-QL iterations per eigenvalue (it typically needs one to three).
 const MAX_QL_ITERATIONS: usize = 64;
@@ -308,15 +308,10 @@ fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
 }
 
 /// Whether the symmetric `n × n` matrix `a` (column-major) is positive definite, by
-/// attempting its Cholesky factorisation `A = L Lᵀ` in `scratch` (`n²` entries): it exists,
-/// with positive pivots, exactly for positive definite matrices. `a` is not modified;
-/// non-finite entries give `false` (they make a pivot infinite or NaN).
-///
-/// The factorisation is left-looking by columns: column `j` of `A` receives
-/// `A_·j −= Σ_{k<j} L_·k L_jk`, four columns `k` at a time
-/// (`dense::add_four_columns`), then its pivot is tested, so a matrix that is not
-/// positive definite costs only the columns up to its first failing pivot. Every inner
-/// loop runs down a contiguous column.
+/// attempting its Cholesky factorisation `A = L Lᵀ` ([`crate::dense::cholesky`] with
+/// positive pivots) in `scratch` (`n² + n` entries): it exists, with positive pivots,
+/// exactly for positive definite matrices. `a` is not modified; non-finite entries give
+/// `false` (they make a pivot infinite or NaN).
 pub fn is_positive_definite(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
     // One copy per small order, as in `symmetric_eigen`.
     match n {
@@ -353,46 +348,9 @@ fn cholesky_succeeds_wide(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
 /// propagates into every loop bound.
 #[inline(always)]
 fn cholesky_succeeds(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
-    let l = &mut scratch[..n * n];
+    let (l, inverse_diagonal) = scratch[..n * n + n].split_at_mut(n * n);
     l.copy_from_slice(&a[..n * n]);
-    for j in 0..n {
-        // Columns `0..j` of `L` (known) and column `j` of `A`, from the diagonal down.
-        let (left, right) = l.split_at_mut(j * n);
-        let col_j = &mut right[j..n];
-        let column = |k: usize| &left[k * n + j..(k + 1) * n];
-        let mut k = 0;
-        while k + 4 <= j {
-            let f = [
-                -left[j + k * n],
-                -left[j + (k + 1) * n],
-                -left[j + (k + 2) * n],
-                -left[j + (k + 3) * n],
-            ];
-            add_four_columns(
-                f,
-                [column(k), column(k + 1), column(k + 2), column(k + 3)],
-                col_j,
-            );
-            k += 4;
-        }
-        for k in k..j {
-            let f = left[j + k * n];
-            for (x, &y) in col_j.iter_mut().zip(column(k)) {
-                *x -= y * f;
-            }
-        }
-        let d = col_j[0];
-        // `!(d > 0)` also rejects NaN.
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        col_j[0] = d;
-        for x in &mut col_j[1..] {
-            *x /= d;
-        }
-    }
-    true
+    cholesky(l, n, 0, n, Pivots::Positive, inverse_diagonal)
 }
 
 /// `out = V diag(λ) Vᵀ` for an `n × n` column-major `v`; `out` is `n²`, column-major.
@@ -498,7 +456,7 @@ mod tests {
         // Away from singular matrices, the Cholesky test agrees with the spectrum.
         let smallest = lambda.iter().copied().fold(f64::INFINITY, f64::min);
         if smallest.abs() > 1e-8 * scale {
-            let mut scratch = vec![0.0; n * n];
+            let mut scratch = vec![0.0; n * n + n];
             assert_eq!(
                 is_positive_definite(a, n, &mut scratch),
                 smallest > 0.0,
@@ -587,7 +545,7 @@ mod tests {
 
     #[test]
     fn cholesky_detects_definiteness() {
-        let mut scratch = [0.0; 9];
+        let mut scratch = [0.0; 12];
         let spd = [4.0, 1.0, 0.0, 1.0, 3.0, 1.0, 0.0, 1.0, 2.0];
         assert!(is_positive_definite(&spd, 3, &mut scratch));
         let indefinite = [1.0, 2.0, 2.0, 1.0];

@@ -122,7 +122,7 @@ pub struct BlockConvexifier {
     vectors: Vec<f64>,
     lambda: Vec<f64>,
     work: Vec<f64>,
-    /// Scratch of the Cholesky test.
+    /// Scratch of the Cholesky test (`m² + m`).
     rebuilt: Vec<f64>,
 }
 
@@ -138,7 +138,7 @@ impl BlockConvexifier {
             vectors: vec![0.0; m * m],
             lambda: vec![0.0; m],
             work: vec![0.0; m],
-            rebuilt: vec![0.0; m * m],
+            rebuilt: vec![0.0; m * m + m],
         }
     }
 
