@@ -392,6 +392,21 @@ mod tests {
             .collect()
     }
 
+    /// `(NX, NU)` on both sides of `BLOCKED_FROM`.
+    const SHAPES: [(usize, usize); 2] = [(4, 1), (13, 3)];
+
+    /// Dimensions of a five-stage problem without constraints.
+    fn dims((nx, nu): (usize, usize)) -> OcpDims {
+        OcpDims {
+            horizon: 5,
+            nx,
+            nu,
+            np: 0,
+            ng: 0,
+            ngt: 0,
+        }
+    }
+
     /// A random convex stage-structured system: the full symmetric blocks `H̃_k` (`NZ × NZ`,
     /// then `NX × NX`: `(len + 1)·I` plus a small symmetric part), the Jacobians, `q` and
     /// `r_e`.
@@ -486,16 +501,7 @@ mod tests {
 
     #[test]
     fn the_recursion_solves_the_dense_kkt_system() {
-        // Both sides of `BLOCKED_FROM`.
-        for (nx, nu) in [(4, 1), (13, 3)] {
-            let d = OcpDims {
-                horizon: 5,
-                nx,
-                nu,
-                np: 0,
-                ng: 0,
-                ngt: 0,
-            };
+        for d in SHAPES.map(dims) {
             let s = system(&d);
             let (dy, _) = factor_and_solve(&d, &s, Kernels::for_shape::<Dynamic>());
             let want = dense_oracle(&d, &s);
@@ -503,7 +509,8 @@ mod tests {
             for (i, (a, b)) in dy.iter().zip(&want).enumerate() {
                 assert!(
                     (a - b).abs() <= 1e-10 * scale,
-                    "nx = {nx}, Δy_{i}: {a} vs {b}"
+                    "nx = {}, Δy_{i}: {a} vs {b}",
+                    d.nx
                 );
             }
         }
@@ -511,16 +518,7 @@ mod tests {
 
     #[test]
     fn every_instruction_set_computes_the_same_bits() {
-        // Both sides of `BLOCKED_FROM`.
-        for (nx, nu) in [(4, 1), (13, 3)] {
-            let d = OcpDims {
-                horizon: 6,
-                nx,
-                nu,
-                np: 0,
-                ng: 0,
-                ngt: 0,
-            };
+        for d in SHAPES.map(dims) {
             let portable = Kernels {
                 factor: factor::<Dynamic>,
                 solve: solve::<Dynamic>,
@@ -529,7 +527,7 @@ mod tests {
             let (dy, dpi) = factor_and_solve(&d, &s, portable);
             assert!(dy.iter().chain(&dpi).all(|v| v.is_finite()));
             let (dy_chosen, dpi_chosen) = factor_and_solve(&d, &s, Kernels::for_shape::<Dynamic>());
-            assert_eq!((&dy, &dpi), (&dy_chosen, &dpi_chosen), "nx = {nx}");
+            assert_eq!((&dy, &dpi), (&dy_chosen, &dpi_chosen), "nx = {}", d.nx);
         }
     }
 }
