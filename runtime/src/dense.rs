@@ -90,7 +90,7 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 
 /// `y += (x_0 c_0 + x_1 c_1) + (x_2 c_2 + x_3 c_3)` over the length of `y` (the columns
 /// `c_l` may be longer): four columns of a matrix–vector product at once, the register
-/// block of [`add_matrix_vector`] and of [`crate::linalg::is_positive_definite`].
+/// block of [`add_matrix_vector`] and of [`cholesky`].
 #[inline(always)]
 pub fn add_four_columns(x: [f64; 4], c: [&[f64]; 4], y: &mut [f64]) {
     let n = y.len();
