@@ -358,7 +358,7 @@ pub fn cholesky(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -438,7 +438,7 @@ mod tests {
     }
 
     /// Deterministic values in `[-1, 1)`, a tenth of them zero (structural zeros).
-    fn values(n: usize, seed: u64) -> Vec<f64> {
+    pub(crate) fn values(n: usize, seed: u64) -> Vec<f64> {
         let mut state = seed;
         (0..n)
             .map(|_| {

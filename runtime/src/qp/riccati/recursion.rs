@@ -136,7 +136,7 @@ mod wide {
         jac: &[f64],
         pivots: Pivots,
     ) -> Result<(), usize> {
-        super::factor_body::<S>(rec, jac, pivots)
+        super::factor::<S>(rec, jac, pivots)
     }
 
     #[target_feature(enable = "avx2")]
@@ -148,7 +148,7 @@ mod wide {
         dy: &mut [f64],
         dpi: &mut [f64],
     ) {
-        super::solve_body::<S>(rec, jac, q, r_e, dy, dpi)
+        super::solve::<S>(rec, jac, q, r_e, dy, dpi)
     }
 }
 
@@ -200,14 +200,10 @@ impl Recursion {
     }
 }
 
-/// [`Recursion::factor`] for shape `S`.
-fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<(), usize> {
-    factor_body::<S>(rec, jac, pivots)
-}
-
-/// The body of [`factor`], inlined into each instruction-set version.
+/// [`Recursion::factor`] for shape `S`, inlined into each instruction-set version (see
+/// `wide`).
 #[inline(always)]
-fn factor_body<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<(), usize> {
+fn factor<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Result<(), usize> {
     let shape = S::of(&rec.d);
     let (n, nx, nu, nz) = (rec.d.horizon, shape.nx(), shape.nu(), shape.nz());
     mirror_lower(&mut rec.p[OcpDims::block(n, nx * nx)], nx);
@@ -271,21 +267,10 @@ fn factor_body<S: Shape>(rec: &mut Recursion, jac: &[f64], pivots: Pivots) -> Re
     Ok(())
 }
 
-/// [`Recursion::solve`] for shape `S`.
-fn solve<S: Shape>(
-    rec: &mut Recursion,
-    jac: &[f64],
-    q: &[f64],
-    r_e: &[f64],
-    dy: &mut [f64],
-    dpi: &mut [f64],
-) {
-    solve_body::<S>(rec, jac, q, r_e, dy, dpi)
-}
-
-/// The body of [`solve`], inlined into each instruction-set version.
+/// [`Recursion::solve`] for shape `S`, inlined into each instruction-set version (see
+/// `wide`).
 #[inline(always)]
-fn solve_body<S: Shape>(
+fn solve<S: Shape>(
     rec: &mut Recursion,
     jac: &[f64],
     q: &[f64],
@@ -377,20 +362,8 @@ fn solve_body<S: Shape>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dense::tests::values;
     use crate::qp::riccati::shape::Dynamic;
-
-    /// Deterministic values in `[-1, 1)`.
-    fn values(n: usize, seed: u64) -> Vec<f64> {
-        let mut state = seed;
-        (0..n)
-            .map(|_| {
-                state = state
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-            })
-            .collect()
-    }
 
     /// `(NX, NU)` on both sides of `BLOCKED_FROM`.
     const SHAPES: [(usize, usize); 2] = [(4, 1), (13, 3)];
