@@ -8,6 +8,10 @@
 //! cargo run --release --example zoo -- cart_pole    # problems whose name contains this
 //! cargo run --release --example zoo -- --rti chain8  # only the default settings' real-time
 //!                                                    # iterations along the loop (for callgrind)
+//! cargo run --release --example zoo -- --rti --cost-only chain8  # the same with the
+//!                                                    # cost-only (Gauss–Newton) Hessian
+//! cargo run --release --example zoo -- --loop --qp-iterations cart_pole  # and each
+//!                                                    # step's QP iterations
 //! ```
 //!
 //! Iteration counts are deterministic; no timing is printed.
@@ -21,6 +25,14 @@ use nmpc_models::zoo::{self, chain, ColdStart, Problem};
 fn variants() -> Vec<(&'static str, SqpSettings)> {
     let d = SqpSettings::default();
     if std::env::args().any(|a| a == "--rti") {
+        if std::env::args().any(|a| a == "--cost-only") {
+            let rti = SqpSettings {
+                mode: nmpc::SqpMode::RealTimeIteration,
+                hessian: HessianApproximation::CostOnly,
+                ..d
+            };
+            return vec![("cost-only RTI", rti)];
+        }
         let rti = SqpSettings {
             mode: nmpc::SqpMode::RealTimeIteration,
             ..d
@@ -95,8 +107,17 @@ fn run<M: Model + Clone>(p: &Problem<M>, closed_loop: bool) {
                     let worst = r.iterations.iter().max().copied().unwrap_or(0);
                     let mean = r.iterations.iter().sum::<usize>() as f64 / r.steps() as f64;
                     let total: f64 = r.value_function.iter().sum();
+                    let qp = &r.qp_iterations;
+                    let qp_first = qp.first().copied().unwrap_or(0);
+                    let qp_worst = qp.iter().max().copied().unwrap_or(0);
+                    let qp_worst_at = qp.iter().position(|&i| i == qp_worst).unwrap_or(0);
+                    let qp_mean = qp.iter().sum::<u32>() as f64 / r.steps() as f64;
+                    if std::env::args().any(|a| a == "--qp-iterations") {
+                        eprintln!("QP iterations per step: {qp:?}");
+                    }
                     eprintln!(
-                        "loop | {} | {name} | {} | {solved} | {worst} | {mean:.2} | {total:.6e} |",
+                        "loop | {} | {name} | {} | {solved} | {worst} | {mean:.2} | \
+                         {qp_first} | {qp_worst} (step {qp_worst_at}) | {qp_mean:.2} | {total:.6e} |",
                         p.name,
                         r.steps()
                     );
@@ -118,7 +139,8 @@ fn main() {
     println!("|---|---|{}", "---:|".repeat(header.len()));
     if closed_loop {
         eprintln!(
-            "loop | problem | settings | steps | solved | worst SQP its | mean SQP its | Σ V_N |"
+            "loop | problem | settings | steps | solved | worst SQP its | mean SQP its | \
+             QP its first solve | worst QP its | mean QP its | Σ V_N |"
         );
     }
     macro_rules! go {
