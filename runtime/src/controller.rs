@@ -21,7 +21,7 @@ use core::time::Duration;
 use crate::model::{Model, TimeDomain};
 use crate::ocp::{BoundKind, Ocp, OcpError, SoftWeights};
 use crate::qp::QpSolver;
-use crate::solution::{KktResiduals, SolveError, SolveStatus};
+use crate::solution::{KktResiduals, SolveError, SolveStatus, Violation};
 use crate::sqp::{SetupError, Sqp, SqpSettings};
 
 /// The bounds of a [`ControllerConfig`], the same on every stage. An absent vector leaves
@@ -193,10 +193,16 @@ pub struct StepReport {
     pub residuals: KktResiduals,
     /// Wall-clock time of the solve.
     pub solve_time: Duration,
-    /// The largest violation of a bound or constraint side at the returned iterate (see
-    /// [`crate::Solution::max_violation`]; with soft constraints a solved step may violate
-    /// soft sides, [`crate::Solution::violations`] of [`Controller::solver`] lists them).
+    /// The largest violation of a bound or constraint side, soft or hard, at the returned
+    /// iterate (see [`crate::Solution::max_violation`]; `0` when every side holds).
     pub max_violation: f64,
+    /// How many sides the returned iterate violates by more than `tol_primal`: the length
+    /// of [`Controller::violations`], which lists them.
+    pub violations: usize,
+    /// How many of those [`StepReport::violations`] are soft (allowed, at a price: a
+    /// solved step may have them). The others are hard: the iterate is infeasible, which
+    /// only an unsolved step can be.
+    pub soft_violations: usize,
 }
 
 /// Invalid set-up or input. A solve that does not converge is not an error: see
@@ -357,6 +363,7 @@ impl<M: Model, Q: QpSolver> Controller<M, Q> {
     fn solve_into(&mut self, x: &[f64], u: &mut [f64]) -> Result<StepReport, ControllerError> {
         let sol = self.sqp.solve(x)?;
         u.copy_from_slice(sol.u(0));
+        let violated = sol.violations();
         Ok(StepReport {
             status: sol.status,
             objective: sol.objective,
@@ -365,6 +372,8 @@ impl<M: Model, Q: QpSolver> Controller<M, Q> {
             residuals: sol.residuals,
             solve_time: sol.timing.total,
             max_violation: sol.max_violation,
+            violations: violated.len(),
+            soft_violations: violated.iter().filter(|v| v.soft).count(),
         })
     }
 
@@ -389,6 +398,15 @@ impl<M: Model, Q: QpSolver> Controller<M, Q> {
         weights: &SoftWeights,
     ) -> Result<(), ControllerError> {
         Ok(self.sqp.set_soft(kind, weights)?)
+    }
+
+    /// The sides of bounds and constraints that the last step's iterate violates by more
+    /// than `tol_primal` (see [`crate::Solution::violations`]: kind, stage, index, side,
+    /// amount, soft or hard), as counted by its [`StepReport::violations`]. Empty before
+    /// the first step and after [`Controller::reset`]; a step that returned `Err` leaves
+    /// the previous step's list.
+    pub fn violations(&self) -> &[Violation] {
+        self.sqp.last_solution().map_or(&[], |s| s.violations())
     }
 
     /// Forgets the previous solution: the next step starts cold.

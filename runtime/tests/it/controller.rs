@@ -4,8 +4,8 @@
 
 use nalgebra::{DMatrix, DVector};
 use nmpc_runtime::{
-    BoundKind, Controller, ControllerConfig, ControllerError, OcpError, RiccatiQp, SolveError,
-    SolveStatus, SqpSettings,
+    BoundKind, Controller, ControllerConfig, ControllerError, Ocp, OcpError, RiccatiQp, Side,
+    SoftConstraints, SoftWeights, SolveError, SolveStatus, Sqp, SqpSettings,
 };
 
 use crate::fixtures::{Holonomic, Lq};
@@ -163,6 +163,85 @@ fn reset_makes_the_next_step_start_cold() {
     let again = controller.step(&x, &[], &mut u).unwrap();
     assert_eq!(again.iterations, cold.iterations);
     assert_eq!(u, first);
+}
+
+/// The holonomic robot (N = 10, hard wheel-speed limits: at most ~0.15 m per interval) in
+/// the corridor `|x₁|, |x₂| ≤ 1`, soft (ℓ1 weight 100, quadratic 10) or hard.
+fn corridor_config(soft: bool) -> ControllerConfig {
+    let lim = Holonomic::WHEEL_LIMIT;
+    let mut cfg = ControllerConfig::new(10, 0.1);
+    cfg.bounds.state_lower = Some(vec![-1.0, -1.0, f64::NEG_INFINITY]);
+    cfg.bounds.state_upper = Some(vec![1.0, 1.0, f64::INFINITY]);
+    cfg.bounds.path_lower = Some(vec![-lim; 4]);
+    cfg.bounds.path_upper = Some(vec![lim; 4]);
+    if soft {
+        cfg.soft = SoftConstraints {
+            state: Some(SoftWeights::uniform(3, 100.0, 10.0)),
+            ..SoftConstraints::default()
+        };
+    }
+    cfg
+}
+
+#[test]
+fn a_step_reports_the_violations_of_the_solvers_solution() {
+    let m = Holonomic::new(0.1, [1.0; 3], [0.05; 3], 0.127, 0.223, 0.205);
+    // The oracle: the solver on the same problem, without the controller.
+    let lim = Holonomic::WHEEL_LIMIT;
+    let ocp = Ocp::new(m.clone(), 10)
+        .unwrap()
+        .state_bounds(&[-1.0, -1.0, f64::NEG_INFINITY], &[1.0, 1.0, f64::INFINITY])
+        .unwrap()
+        .path_bounds(&[-lim; 4], &[lim; 4])
+        .unwrap()
+        .soft(BoundKind::State, &SoftWeights::uniform(3, 100.0, 10.0))
+        .unwrap();
+    let mut sqp: Sqp<_, RiccatiQp> =
+        Sqp::with_qp_settings(ocp, SqpSettings::default(), Default::default()).unwrap();
+    let mut soft = Controller::<_, RiccatiQp>::new(m.clone(), &corridor_config(true)).unwrap();
+    let mut hard = Controller::<_, RiccatiQp>::new(m, &corridor_config(false)).unwrap();
+    assert!(
+        soft.violations().is_empty(),
+        "nothing before the first step"
+    );
+    let mut u = [0.0; 3];
+    // x₁ = 1.4 is 0.4 outside the corridor: x_1 cannot be back inside.
+    let x = [1.4, -0.5, 0.3];
+    let report = soft.step(&x, &[], &mut u).unwrap();
+    let sol = sqp.solve(&x).unwrap();
+    assert_eq!(report.status, SolveStatus::Solved);
+    assert_eq!(report.status, sol.status);
+    assert_eq!(report.max_violation, sol.max_violation);
+    assert_eq!(soft.violations(), sol.violations());
+    assert!(report.max_violation > 0.4 - 0.15, "{report:?}");
+    assert_eq!(report.violations, sol.violations().len());
+    assert_eq!(report.soft_violations, report.violations);
+    let first = soft.violations()[0];
+    assert_eq!(
+        (first.kind, first.stage, first.index, first.side, first.soft),
+        (BoundKind::State, 1, 0, Side::Upper, true)
+    );
+    let largest = soft
+        .violations()
+        .iter()
+        .map(|v| v.amount)
+        .fold(0.0, f64::max);
+    assert_eq!(largest, report.max_violation);
+    // With hard bounds the same state makes the QP infeasible, and no side is soft.
+    let report = hard.step(&x, &[], &mut u).unwrap();
+    assert_eq!(report.status, SolveStatus::Infeasible);
+    assert_eq!(report.soft_violations, 0);
+    assert_eq!(report.violations, hard.violations().len());
+    assert!(hard.violations().iter().all(|v| !v.soft));
+    // Inside the corridor nothing is violated; a reset forgets the list.
+    let report = soft.step(&[0.5, -0.5, 0.3], &[], &mut u).unwrap();
+    assert_eq!(report.status, SolveStatus::Solved);
+    assert_eq!((report.violations, report.soft_violations), (0, 0));
+    assert!(report.max_violation <= 1e-6, "{report:?}");
+    soft.step(&x, &[], &mut u).unwrap();
+    assert!(!soft.violations().is_empty());
+    soft.reset();
+    assert!(soft.violations().is_empty());
 }
 
 #[test]
