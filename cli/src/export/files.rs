@@ -56,7 +56,7 @@ pub struct Inputs<'a> {
 
 /// The `nmpc-runtime = { … }` dependency's value: the runtime without default features, plus
 /// `features`.
-fn runtime_dependency(i: &Inputs<'_>, features: &[&str]) -> String {
+pub(super) fn runtime_dependency(i: &Inputs<'_>, features: &[&str]) -> String {
     let features = if features.is_empty() {
         ", default-features = false".to_string()
     } else {
@@ -518,7 +518,7 @@ impl CNames {
 }
 
 /// The error codes of the C ABI: `(name, value, meaning)`.
-const C_ERRORS: [(&str, i32, &str); 6] = [
+const C_ERRORS: [(&str, i32, &str); 7] = [
     ("OK", 0, "success"),
     ("NULL_POINTER", 1, "a required pointer was NULL"),
     (
@@ -541,7 +541,47 @@ const C_ERRORS: [(&str, i32, &str); 6] = [
         5,
         "a configuration text that is not UTF-8 TOML in the format of controller.toml",
     ),
+    (
+        "OUT_OF_RANGE",
+        6,
+        "an index past the last entry (of the violations of the last step)",
+    ),
 ];
+
+/// `config_from_toml(text) -> Result<ControllerConfig, String>`, the reader of a
+/// configuration text in the format of `controller.toml` for a library built with the
+/// backend `backend` (`"riccati"` or `"clarabel"`): the C ABI's `_new_from_toml` and the
+/// Python module's `Controller.from_toml` call it. Its scope needs `ControllerConfig`.
+pub(super) fn config_from_toml_fn(backend: &str) -> TokenStream {
+    quote! {
+        /// The QP backend this library is built with, as `controller.toml` names it (`qp`).
+        const BACKEND: &str = #backend;
+
+        /// A configuration in the format of `controller.toml`: `[example]` is ignored, `qp`
+        /// (if present) must name this library's backend, every other key is read by the
+        /// runtime's `ControllerConfig` (`serde`, unknown keys rejected).
+        fn config_from_toml(text: &str) -> Result<ControllerConfig, String> {
+            let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
+            table.remove("example");
+            if let Some(qp) = table.remove("qp") {
+                if qp.as_str() != Some(BACKEND) {
+                    return Err(format!(
+                        "qp = {qp}: this library is built with the `{BACKEND}` backend (export again to change it)"
+                    ));
+                }
+            }
+            toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| e.to_string())
+        }
+    }
+}
+
+/// The name of the QP backend of `controller.toml` (`qp`).
+pub(super) fn backend_name(i: &Inputs<'_>) -> &'static str {
+    match i.config.qp {
+        QpBackend::Riccati => "riccati",
+        QpBackend::Clarabel => "clarabel",
+    }
+}
 
 /// `CamelCase` → `CAMEL_CASE`.
 pub(super) fn screaming_snake(name: &str) -> String {
@@ -598,10 +638,7 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
     let krate = format_ident!("{}", rust_crate_name(i));
     let new = names.function("new");
     let new_from_toml = names.function("new_from_toml");
-    let backend_name = match i.config.qp {
-        QpBackend::Riccati => "riccati",
-        QpBackend::Clarabel => "clarabel",
-    };
+    let config_from_toml = config_from_toml_fn(backend_name(i));
     let step = names.function("step");
     let step_stages = names.function("step_stages");
     let reset = names.function("reset");
@@ -609,23 +646,26 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
     let status_name = names.function("status_name");
     let set_bounds = names.function("set_bounds");
     let dynamics = names.function("model_dynamics");
+    let get_violation = names.function("get_violation");
     let report = format_ident!("StepReport");
     let error = |name: &str| {
         let (_, value, _) = C_ERRORS.iter().find(|(n, _, _)| *n == name).unwrap();
         *value
     };
-    let (ok, null, invalid, setup, panic, invalid_config) = (
+    let (ok, null, invalid, setup, panic, invalid_config, out_of_range) = (
         error("OK"),
         error("NULL_POINTER"),
         error("INVALID_INPUT"),
         error("SETUP_FAILED"),
         error("PANIC"),
         error("INVALID_CONFIG"),
+        error("OUT_OF_RANGE"),
     );
     let header = format!("{}_controller.h", i.module);
     let doc = inner_docs(&format!(
         "The C ABI of the controller (declared in `include/{header}`): create (from the\n\
-         built-in configuration or a TOML text), step, set bounds, reset, free, and the model's dynamics for a plant simulation. Pointers to arrays point to\n\
+         built-in configuration or a TOML text), step, read the last step's violations, set\n\
+         bounds, reset, free, and the model's dynamics for a plant simulation. Pointers to arrays point to\n\
          `NX`, `NU` or `NP` doubles; the parameter pointer may be NULL when `NP` is 0 and the\n\
          report pointer may always be NULL. No function unwinds into C: a panic becomes the\n\
          error code `PANIC`."
@@ -642,7 +682,7 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
         use std::panic::{catch_unwind, AssertUnwindSafe};
         use std::time::Duration;
 
-        use #krate::nmpc_runtime::{BoundKind, ControllerConfig, Model as _, SolveStatus};
+        use #krate::nmpc_runtime::{BoundKind, ControllerConfig, Model as _, Side, SolveStatus};
         use #krate::controller::{controller, Controller, NG, NGT, NP, NU, NX};
         use #krate::Model;
 
@@ -660,12 +700,54 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
             pub qp_iterations: u32,
             /// KKT residuals: stationarity, primal feasibility, complementarity.
             pub stationarity: f64,
-            /// Largest constraint violation.
+            /// Largest violation of the dynamics and the hard bounds and constraints.
             pub primal_feasibility: f64,
             /// Largest |multiplier · slack|.
             pub complementarity: f64,
             /// Wall-clock time of the solve (s).
             pub solve_time: f64,
+            /// The largest violation of a bound or constraint side, soft or hard (0 when
+            /// every side holds).
+            pub max_violation: f64,
+            /// How many sides are violated by more than `tol_primal` (`_get_violation`
+            /// reads them).
+            pub violations: u32,
+            /// How many of those are soft; the others are hard (the iterate is infeasible).
+            pub soft_violations: u32,
+        }
+
+        /// One violated side of a bound or constraint (`<module>_controller_violation` in
+        /// C), the runtime's `Violation`.
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, Default, PartialEq)]
+        pub struct Violation {
+            /// What is violated: the code of `_set_bounds`' kinds (0 states, 1 controls, 2
+            /// path constraints, 3 terminal constraints).
+            pub kind: i32,
+            /// The stage (0 for the terminal constraints).
+            pub stage: u32,
+            /// The entry within its kind's block.
+            pub index: u32,
+            /// 0 the lower side, 1 the upper side.
+            pub side: i32,
+            /// By how much (positive).
+            pub amount: f64,
+            /// 1 for a soft side, 0 for a hard one.
+            pub soft: i32,
+        }
+
+        /// The bound kinds in the order of their C codes (`<module>_controller_bound_kind`),
+        /// with their sizes.
+        const KINDS: [(BoundKind, usize); 4] = [
+            (BoundKind::State, NX),
+            (BoundKind::Control, NU),
+            (BoundKind::Path, NG),
+            (BoundKind::Terminal, NGT),
+        ];
+
+        /// `n` as a `u32`, `u32::MAX` if it does not fit.
+        fn count(n: usize) -> u32 {
+            u32::try_from(n).unwrap_or(u32::MAX)
         }
 
         /// Runs `f`, turning a panic into the error code `PANIC`.
@@ -705,24 +787,7 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
             made
         }
 
-        /// The QP backend this library is built with, as `controller.toml` names it (`qp`).
-        const BACKEND: &str = #backend_name;
-
-        /// A configuration in the format of `controller.toml`: `[example]` is ignored, `qp`
-        /// (if present) must name this library's backend, every other key is read by the
-        /// runtime's `ControllerConfig` (`serde`, unknown keys rejected).
-        fn config_from_toml(text: &str) -> Result<ControllerConfig, String> {
-            let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
-            table.remove("example");
-            if let Some(qp) = table.remove("qp") {
-                if qp.as_str() != Some(BACKEND) {
-                    return Err(format!(
-                        "qp = {qp}: this library is built with the `{BACKEND}` backend (export again to change it)"
-                    ));
-                }
-            }
-            toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| e.to_string())
-        }
+        #config_from_toml
 
         /// Writes `text` to `buffer` (`len` bytes, NUL-terminated, cut at a character
         /// boundary to fit); nothing for a NULL buffer or `len` 0.
@@ -861,6 +926,9 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
                             primal_feasibility: r.residuals.primal_feasibility,
                             complementarity: r.residuals.complementarity,
                             solve_time: Duration::as_secs_f64(&r.solve_time),
+                            max_violation: r.max_violation,
+                            violations: count(r.violations),
+                            soft_violations: count(r.soft_violations),
                         };
                     }
                     #ok
@@ -915,12 +983,8 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
             upper: *const f64,
         ) -> i32 {
             guarded(|| {
-                let (kind, n) = match kind {
-                    0 => (BoundKind::State, NX),
-                    1 => (BoundKind::Control, NU),
-                    2 => (BoundKind::Path, NG),
-                    3 => (BoundKind::Terminal, NGT),
-                    _ => return #invalid,
+                let Some(&(kind, n)) = usize::try_from(kind).ok().and_then(|k| KINDS.get(k)) else {
+                    return #invalid;
                 };
                 let (Some(c), Some(lower), Some(upper)) = (
                     unsafe { controller.as_mut() },
@@ -933,6 +997,45 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
                     Ok(()) => #ok,
                     Err(_) => #invalid,
                 }
+            })
+        }
+
+        /// Writes the `index`-th side that the last step's iterate violates by more than
+        /// `tol_primal` to `out` (`index` below the report's `violations`; in the order
+        /// state and control bounds by stage, path constraints by stage, terminal
+        /// constraints). `OUT_OF_RANGE` for a larger index, and for every index before the
+        /// first step and after `_reset`; a step that returned an error leaves the previous
+        /// step's list. Allocation-free.
+        ///
+        /// # Safety
+        /// `controller` comes from `_new` and is not freed; a non-NULL `out` points to a
+        /// violation.
+        #[no_mangle]
+        pub unsafe extern "C" fn #get_violation(
+            controller: *const Controller,
+            index: u32,
+            out: *mut Violation,
+        ) -> i32 {
+            guarded(|| {
+                let (Some(c), Some(out)) = (unsafe { controller.as_ref() }, unsafe { out.as_mut() })
+                else {
+                    return #null;
+                };
+                let Some(v) = usize::try_from(index).ok().and_then(|k| c.violations().get(k)) else {
+                    return #out_of_range;
+                };
+                *out = Violation {
+                    kind: KINDS.iter().position(|&(k, _)| k == v.kind).map_or(-1, |k| k as i32),
+                    stage: count(v.stage),
+                    index: count(v.index),
+                    side: match v.side {
+                        Side::Lower => 0,
+                        Side::Upper => 1,
+                    },
+                    amount: v.amount,
+                    soft: i32::from(v.soft),
+                };
+                #ok
             })
         }
 
@@ -1062,16 +1165,24 @@ typedef enum {p}_error {{
 typedef enum {p}_status {{
 {statuses}}} {p}_status;
 
-/* What a step reports besides the control. */
+/* What a step reports besides the control. With soft constraints ([soft.state], [soft.path],
+ * [soft.terminal] in controller.toml) a SOLVED step may violate soft sides: soft_violations
+ * says how many, max_violation by how much at most, {p}_get_violation which. */
 typedef struct {p}_step_report {{
     int32_t status; /* a {p}_status */
-    double objective; /* V_N(x) */
+    double objective; /* V_N(x), with the penalty of the violated soft sides */
     uint32_t iterations; /* SQP iterations */
     uint32_t qp_iterations; /* QP-backend iterations */
     double stationarity;
-    double primal_feasibility;
+    double primal_feasibility; /* of the dynamics and the hard sides */
     double complementarity;
     double solve_time; /* seconds */
+    double max_violation; /* largest violation of any bound or constraint side, soft or hard
+                           * (0 when every side holds) */
+    uint32_t violations; /* sides violated by more than tol_primal: indices 0 .. violations-1
+                          * of {p}_get_violation */
+    uint32_t soft_violations; /* how many of them are soft; the others are hard (the iterate is
+                               * infeasible, which only an unsolved step can be) */
 }} {p}_step_report;
 
 /* The controller (opaque). */
@@ -1107,6 +1218,26 @@ typedef enum {p}_bound_kind {{
  * is INVALID_INPUT and changes nothing. */
 int32_t {p}_set_bounds({p} *controller, int32_t kind, const double *lower,
     const double *upper);
+/* Which side of a bound or constraint. */
+typedef enum {p}_side {{
+    {u}_LOWER = 0, /* lower <= h */
+    {u}_UPPER = 1, /* h <= upper */
+}} {p}_side;
+/* One side violated by the last step's iterate. */
+typedef struct {p}_violation {{
+    int32_t kind; /* a {p}_bound_kind */
+    uint32_t stage; /* the stage k of x_k, u_k or g(x_k, u_k, p); 0 for the terminal constraints */
+    uint32_t index; /* the entry within its kind's NX, NU, NG or NGT */
+    int32_t side; /* a {p}_side */
+    double amount; /* by how much (positive) */
+    int32_t soft; /* 1: a soft side (allowed, at a price), 0: a hard one */
+}} {p}_violation;
+/* Writes the index-th side the last step's iterate violates by more than tol_primal to out
+ * (index < report.violations; state and control bounds by stage, then path constraints by
+ * stage, then terminal constraints). {u}_OUT_OF_RANGE for a larger index, and for every index
+ * before the first step and after _reset; a step that returned an error leaves the previous
+ * step's list. Allocates nothing. */
+int32_t {p}_get_violation(const {p} *controller, uint32_t index, {p}_violation *out);
 /* The next step starts cold. */
 int32_t {p}_reset({p} *controller);
 /* Frees the controller (NULL is ignored). */
@@ -1412,12 +1543,22 @@ let report = controller.step(&x, &params, &mut u)?; // check report.status
 converge is reported in `StepReport::status` (its `u` is then the first control of the last
 accepted iterate).
 
+With soft constraints (`[soft.state]`, `[soft.path]`, `[soft.terminal]` in `controller.toml`)
+a solved step may leave a soft bound, at a price: `StepReport::max_violation` is the largest
+violation of any side, `StepReport::soft_violations` counts the soft sides violated by more
+than `tol_primal` (`StepReport::violations` all of them), and `Controller::violations()`
+lists them (kind, stage, index, side, amount, soft). The C report and the Python report
+carry the same numbers.
+
 ## From C
 ```sh
 cargo build --release -p {package}-c       # target/release/lib{clib}.a and .so
 cc -O2 -Ic/include c/examples/closed_loop.c target/release/lib{clib}.a -lm -lpthread -ldl -o closed_loop
 ./closed_loop                              # the same closed loop as the Rust example
 ```
+The report's `max_violation`, `violations` and `soft_violations` say whether the step left a
+bound; `{prefix}_get_violation(controller, i, &v)` reads the i-th violated side of the last
+step (`{upper}_OUT_OF_RANGE` for `i >= report.violations`), without allocating.
 
 ## Without `std` (microcontrollers)
 ```toml
@@ -1442,6 +1583,8 @@ import {pymodule}
 controller = {pymodule}.Controller()       # the configuration of controller.toml
 u, report = controller.step(x)             # x: NX numbers (NumPy array, list); u: a NumPy array
 assert report.status == {pymodule}.Status.SOLVED
+print(report.max_violation, report.soft_violations, report.violations)  # soft sides left
+other = {pymodule}.Controller.from_toml(open("controller.toml").read())  # another configuration
 ```
 Wrong lengths and non-finite numbers raise `ValueError`; the solve releases the GIL;
 `{pymodule}.pyi` holds the type stubs, `{pymodule}.model_dynamics` simulates the plant. The
@@ -1459,6 +1602,8 @@ bindings (`python/`, PyO3) are a package of their own: the Rust crate does not d
         krate = rust_crate_name(i),
         clib = c_library_name(i),
         pymodule = super::python::module_name(i),
+        prefix = controller_name(i),
+        upper = controller_name(i).to_uppercase(),
         nx = s.nx,
         nu = s.nu,
         np = s.np,

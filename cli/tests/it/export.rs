@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use nmpc::prelude::*;
+use nmpc::{BoundKind, Controller, ControllerConfig, Side};
 // The model file compiled by the macro (in the models crate): the oracle of the exported
 // kernels.
 use nmpc_models::point_stabilization::holonomic;
@@ -436,6 +437,269 @@ int main(void) {
 }
 "#;
 
+/// The configuration of [`THESIS_CONFIG`] (Riccati backend) with the corridor
+/// `|x₁|, |x₂| ≤ 1.5` as state bounds: `@SOFT@` is replaced by the `[soft.state]` table of
+/// [`SOFT_CONFIG`] or by nothing for [`HARD_CONFIG`]. With τ = 0.025 s and wheel speeds of
+/// at most 12 rad/s the robot moves at most 12·0.127·0.025 ≈ 0.038 m per interval, so from
+/// [`DISTURBED`] (x₁ = 2, 0.5 outside) neither x_1 nor x_2 can be back inside.
+const CORRIDOR_CONFIG: &str = r#"
+horizon = 2
+dt = 0.1
+params = [0.025, 1.0, 1.0, 2.0, 0.05, 0.05, 0.1]
+
+[bounds]
+state_lower = [-1.5, -1.5, -inf]
+state_upper = [1.5, 1.5, inf]
+path_lower = [-12.0, -12.0, -12.0, -12.0]
+path_upper = [12.0, 12.0, 12.0, 12.0]
+@SOFT@"#;
+
+/// The soft corridor: ℓ1 weight 100, quadratic weight 10 on both sides of x₁ and x₂.
+pub(crate) fn soft_config() -> String {
+    CORRIDOR_CONFIG.replace(
+        "@SOFT@",
+        "\n[soft.state]\nl1_lower = [100.0, 100.0, inf]\nl1_upper = [100.0, 100.0, inf]\n\
+         l2_lower = [10.0, 10.0, inf]\nl2_upper = [10.0, 10.0, inf]\n",
+    )
+}
+
+/// The hard corridor.
+pub(crate) fn hard_config() -> String {
+    CORRIDOR_CONFIG.replace("@SOFT@", "")
+}
+
+/// A state 0.5 outside the corridor of [`CORRIDOR_CONFIG`].
+pub(crate) const DISTURBED: [f64; 3] = [2.0, 0.5, 0.3];
+/// A state inside it.
+pub(crate) const INSIDE: [f64; 3] = [1.0, -0.5, 0.3];
+
+/// The steps whose reports and violations the C and Python tests print, in this order:
+/// `(label, soft configuration?, state)`. The soft controller steps twice (out, then in),
+/// the hard one once.
+pub(crate) const VIOLATION_STEPS: [(&str, bool, [f64; 3]); 3] = [
+    ("soft 0", true, DISTURBED),
+    ("soft 1", true, INSIDE),
+    ("hard 0", false, DISTURBED),
+];
+
+/// The oracle of the exported reports of [`VIOLATION_STEPS`]: the runtime's `Controller` over
+/// the macro path's model, from the same configuration texts, printed as the C and Python
+/// tests print them: `<label>: status=s max_violation=m violations=n soft_violations=k`,
+/// then per violated side `<label> violation: kind=c stage=k index=i side=s amount=a soft=b`
+/// (kinds and sides by their C codes). Checks first what the runtime itself must report:
+/// the soft step from outside solves with soft violations only, the step inside violates
+/// nothing, the hard step is infeasible and has no soft violation.
+pub(crate) fn violations_reference() -> Vec<String> {
+    let config = |text: &str| -> ControllerConfig { toml::from_str(text).unwrap() };
+    let mut soft =
+        Controller::<_, RiccatiQp>::new(holonomic::Model, &config(&soft_config())).unwrap();
+    let mut hard =
+        Controller::<_, RiccatiQp>::new(holonomic::Model, &config(&hard_config())).unwrap();
+    let mut lines = Vec::new();
+    for (label, is_soft, x) in VIOLATION_STEPS {
+        let c = if is_soft { &mut soft } else { &mut hard };
+        let mut u = [0.0; 3];
+        let r = c.step(&x, &THESIS_PARAMS, &mut u).unwrap();
+        let violated = c.violations();
+        match (is_soft, x == DISTURBED) {
+            (true, true) => {
+                assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+                // x_1 is at least 0.5 − 0.038 outside.
+                assert!(r.max_violation > 0.45, "{r:?}");
+                assert!(r.soft_violations > 0 && r.soft_violations == r.violations);
+            }
+            (true, false) => {
+                assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+                assert_eq!((r.violations, r.soft_violations), (0, 0), "{r:?}");
+            }
+            (false, _) => {
+                assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
+                assert_eq!(r.soft_violations, 0, "{r:?}");
+            }
+        }
+        assert_eq!(r.violations, violated.len());
+        lines.push(format!(
+            "{label}: status={} max_violation={:?} violations={} soft_violations={}",
+            r.status.code(),
+            r.max_violation,
+            r.violations,
+            r.soft_violations
+        ));
+        for v in violated {
+            let kind = [
+                BoundKind::State,
+                BoundKind::Control,
+                BoundKind::Path,
+                BoundKind::Terminal,
+            ]
+            .iter()
+            .position(|&k| k == v.kind)
+            .unwrap();
+            let side = match v.side {
+                Side::Lower => 0,
+                Side::Upper => 1,
+            };
+            lines.push(format!(
+                "{label} violation: kind={kind} stage={} index={} side={side} amount={:?} soft={}",
+                v.stage,
+                v.index,
+                v.amount,
+                u8::from(v.soft)
+            ));
+        }
+    }
+    lines
+}
+
+/// Asserts that the lines of `output` that start with a label of [`VIOLATION_STEPS`] are the
+/// `reference` lines: the same labels and keys, the same integers, numbers within 1e-12.
+pub(crate) fn assert_violations_match(output: &str, reference: &[String]) {
+    let parse = |line: &str| -> (String, Vec<(String, f64)>) {
+        let (label, fields) = line.split_once(": ").unwrap_or_else(|| panic!("{line}"));
+        let fields = fields
+            .split(' ')
+            .map(|f| {
+                let (k, v) = f.split_once('=').unwrap_or_else(|| panic!("{line}"));
+                (
+                    k.to_string(),
+                    v.parse().unwrap_or_else(|_| panic!("{line}")),
+                )
+            })
+            .collect();
+        (label.to_string(), fields)
+    };
+    let lines: Vec<&str> = output
+        .lines()
+        .filter(|l| {
+            VIOLATION_STEPS
+                .iter()
+                .any(|(label, _, _)| l.starts_with(label))
+        })
+        .collect();
+    assert_eq!(
+        lines.len(),
+        reference.len(),
+        "{output}\nexpected:\n{}",
+        reference.join("\n")
+    );
+    for (line, want) in lines.iter().zip(reference) {
+        let ((label, got), (want_label, want)) = (parse(line), parse(want));
+        assert_eq!(label, want_label, "{line} vs {want_label}");
+        let keys = |v: &[(String, f64)]| v.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>();
+        assert_eq!(keys(&got), keys(&want), "{line}");
+        for ((key, a), (_, b)) in got.iter().zip(&want) {
+            assert!((a - b).abs() <= 1e-12, "{key}: {line} vs {want:?}");
+        }
+    }
+}
+
+/// The violations of soft and hard state bounds through the C ABI (`@SOFT@`, `@HARD@`: the
+/// configuration texts of [`soft_config`] and [`hard_config`]): prints the report and every
+/// violated side of each step of [`VIOLATION_STEPS`] (for [`violations_reference`]), checks
+/// `_get_violation`'s error paths and that reading a violation agrees with the report, and
+/// counts the allocations of the steps and reads (the program's own `malloc` and friends,
+/// as in [`C_ALLOCATIONS_TEST`]), printed as `allocations in steps: n`.
+const C_VIOLATIONS_TEST: &str = r#"
+#define _GNU_SOURCE
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "holonomic_controller.h"
+
+extern void *__libc_malloc(size_t);
+extern void *__libc_calloc(size_t, size_t);
+extern void *__libc_realloc(void *, size_t);
+extern void *__libc_memalign(size_t, size_t);
+
+static unsigned long allocations = 0;
+void *malloc(size_t n) { allocations++; return __libc_malloc(n); }
+void *calloc(size_t n, size_t m) { allocations++; return __libc_calloc(n, m); }
+void *realloc(void *p, size_t n) { allocations++; return __libc_realloc(p, n); }
+void *aligned_alloc(size_t a, size_t n) { allocations++; return __libc_memalign(a, n); }
+int posix_memalign(void **p, size_t a, size_t n) {
+    allocations++;
+    *p = __libc_memalign(a, n);
+    return *p == NULL ? 12 : 0;
+}
+
+#define CHECK(cond) do { if (!(cond)) { printf("FAILED: %s (line %d)\n", #cond, __LINE__); return 1; } } while (0)
+
+static const char *SOFT = @SOFT@;
+static const char *HARD = @HARD@;
+static const double P[7] = {0.025, 1.0, 1.0, 2.0, 0.05, 0.05, 0.1};
+static unsigned long step_allocations = 0;
+
+/* A step of c from x and its violations, printed after the allocation count is taken. */
+static int step(holonomic_controller *c, const char *label, const double *x) {
+    double u[3];
+    holonomic_controller_step_report r;
+    holonomic_controller_violation v[64];
+    unsigned long before = allocations;
+    CHECK(holonomic_controller_step(c, x, P, u, &r) == HOLONOMIC_CONTROLLER_OK);
+    CHECK(r.violations <= 64);
+    unsigned int soft = 0;
+    for (uint32_t i = 0; i < r.violations; i++) {
+        CHECK(holonomic_controller_get_violation(c, i, &v[i]) == HOLONOMIC_CONTROLLER_OK);
+        soft += v[i].soft == 1;
+    }
+    holonomic_controller_violation past;
+    CHECK(holonomic_controller_get_violation(c, r.violations, &past)
+          == HOLONOMIC_CONTROLLER_OUT_OF_RANGE);
+    CHECK(holonomic_controller_get_violation(c, UINT32_MAX, &past)
+          == HOLONOMIC_CONTROLLER_OUT_OF_RANGE);
+    step_allocations += allocations - before;
+    CHECK(soft == r.soft_violations);
+    printf("%s: status=%d max_violation=%.17g violations=%u soft_violations=%u\n", label,
+           (int)r.status, r.max_violation, (unsigned)r.violations, (unsigned)r.soft_violations);
+    for (uint32_t i = 0; i < r.violations; i++) {
+        CHECK(v[i].amount > 0.0 && v[i].amount <= r.max_violation);
+        CHECK(v[i].side == HOLONOMIC_CONTROLLER_LOWER || v[i].side == HOLONOMIC_CONTROLLER_UPPER);
+        printf("%s violation: kind=%d stage=%u index=%u side=%d amount=%.17g soft=%d\n", label,
+               (int)v[i].kind, (unsigned)v[i].stage, (unsigned)v[i].index, (int)v[i].side,
+               v[i].amount, (int)v[i].soft);
+    }
+    return 0;
+}
+
+int main(void) {
+    int32_t error = -1;
+    char message[512] = "";
+    holonomic_controller *soft = holonomic_controller_new_from_toml(SOFT, message, sizeof message, &error);
+    if (soft == NULL) { printf("FAILED: soft: %s\n", message); return 1; }
+    holonomic_controller *hard = holonomic_controller_new_from_toml(HARD, message, sizeof message, &error);
+    if (hard == NULL) { printf("FAILED: hard: %s\n", message); return 1; }
+    holonomic_controller_violation v;
+    /* Nothing to read before the first step; NULL pointers. */
+    CHECK(holonomic_controller_get_violation(soft, 0, &v) == HOLONOMIC_CONTROLLER_OUT_OF_RANGE);
+    CHECK(holonomic_controller_get_violation(NULL, 0, &v) == HOLONOMIC_CONTROLLER_NULL_POINTER);
+    CHECK(holonomic_controller_get_violation(soft, 0, NULL) == HOLONOMIC_CONTROLLER_NULL_POINTER);
+    double disturbed[3] = {2.0, 0.5, 0.3}, inside[3] = {1.0, -0.5, 0.3};
+    if (step(soft, "soft 0", disturbed) != 0) return 1;
+    /* A failed step (a NaN state) leaves the previous step's list. */
+    holonomic_controller_violation first, again;
+    CHECK(holonomic_controller_get_violation(soft, 0, &first) == HOLONOMIC_CONTROLLER_OK);
+    CHECK(first.kind == HOLONOMIC_CONTROLLER_STATE_BOUNDS && first.soft == 1);
+    double bad[3] = {NAN, 0.5, 0.3}, u[3];
+    CHECK(holonomic_controller_step(soft, bad, P, u, NULL) == HOLONOMIC_CONTROLLER_INVALID_INPUT);
+    CHECK(holonomic_controller_get_violation(soft, 0, &again) == HOLONOMIC_CONTROLLER_OK);
+    CHECK(first.kind == again.kind && first.stage == again.stage && first.index == again.index
+          && first.side == again.side && first.amount == again.amount && first.soft == again.soft);
+    if (step(soft, "soft 1", inside) != 0) return 1;
+    if (step(hard, "hard 0", disturbed) != 0) return 1;
+    /* A reset forgets the list. */
+    CHECK(holonomic_controller_step(soft, disturbed, P, u, NULL) == HOLONOMIC_CONTROLLER_OK);
+    CHECK(holonomic_controller_get_violation(soft, 0, &v) == HOLONOMIC_CONTROLLER_OK);
+    CHECK(holonomic_controller_reset(soft) == HOLONOMIC_CONTROLLER_OK);
+    CHECK(holonomic_controller_get_violation(soft, 0, &v) == HOLONOMIC_CONTROLLER_OUT_OF_RANGE);
+    holonomic_controller_free(soft);
+    holonomic_controller_free(hard);
+    printf("allocations in steps: %lu\n", step_allocations);
+    printf("ok\n");
+    return 0;
+}
+"#;
+
 /// `text` as a C string literal.
 fn c_string_literal(text: &str) -> String {
     let mut out = String::from("\"");
@@ -653,6 +917,24 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
         "holonomic_controller_c",
     );
     assert_eq!(out.trim(), "ok");
+
+    // And the violations of soft and hard state bounds, reported as the runtime's
+    // `Controller` reports them for the same configurations and states, without allocating.
+    let program = C_VIOLATIONS_TEST
+        .replace("@SOFT@", &c_string_literal(&soft_config()))
+        .replace("@HARD@", &c_string_literal(&hard_config()));
+    std::fs::write(dir.join("violations_test.c"), program).unwrap();
+    let out = build_and_run_c(
+        &dir,
+        "thesis-holonomic",
+        Path::new("violations_test.c"),
+        "holonomic_controller_c",
+    );
+    assert!(
+        out.trim_end().ends_with("allocations in steps: 0\nok"),
+        "{out}"
+    );
+    assert_violations_match(&out, &violations_reference());
 }
 
 #[test]
