@@ -21,8 +21,8 @@
 use quote::{format_ident, quote};
 
 use super::files::{
-    controller_name, inner_docs, rust_crate_name, rust_file, screaming_snake, solve_status_names,
-    Inputs,
+    backend_name, config_from_toml_fn, controller_name, inner_docs, runtime_dependency,
+    rust_crate_name, rust_file, screaming_snake, solve_status_names, Inputs,
 };
 
 /// The versions the bindings are built with: PyO3 0.30 (abi3 wheels for CPython ≥ 3.9, the
@@ -95,12 +95,17 @@ crate-type = ["cdylib"]
 [dependencies]
 {package} = {{ path = ".." }}
 pyo3 = {{ version = "{PYO3_VERSION}", features = ["extension-module", "abi3-py{abi}"] }}
+# `Controller.from_toml`: a configuration in the format of controller.toml, read by the
+# runtime's own `serde` implementation (as the C ABI's `_new_from_toml`).
+nmpc-runtime = {runtime}
+toml = "1"
 
 # A standalone package, never a member of an enclosing workspace.
 [workspace]
 "#,
         package = i.package,
         abi = PYTHON_MIN.replace('.', ""),
+        runtime = runtime_dependency(i, &["serde"]),
     )
 }
 
@@ -128,11 +133,13 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
     );
     let module_doc = format!(
         "NMPC controller for the model `{model}`, exported by nmpc: `Controller` (the \
-         configuration of controller.toml), its `StepReport` and `Status`, `model_dynamics` \
+         configuration of controller.toml, or `Controller.from_toml` for another), its \
+         `StepReport`, `Status` and `Violation`, `model_dynamics` \
          for simulating the plant, and the constants NX, NU, NP, NG, NGT, HORIZON, DT, PARAMS, \
          EXAMPLE_X0 and EXAMPLE_STEPS.",
         model = i.module
     );
+    let config_from_toml = config_from_toml_fn(backend_name(i));
     rust_file(quote! {
         #header
 
@@ -144,7 +151,9 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
         use pyo3::types::{PyDict, PyTuple};
 
         use #krate::controller::{EXAMPLE_STEPS, EXAMPLE_X0, PARAMS};
-        use #krate::nmpc_runtime::{BoundKind, ControllerError, Model as _, SolveStatus};
+        use #krate::nmpc_runtime::{
+            BoundKind, ControllerConfig, ControllerError, Model as _, Side, SolveStatus,
+        };
         use #krate::{config, controller, Model, NG, NGT, NP, NU, NX};
 
         /// The module's name.
@@ -269,6 +278,71 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
             }
         }
 
+        /// The names of the bound kinds, as `Controller.set_bounds` and `Violation.kind`
+        /// spell them.
+        const KINDS: [(BoundKind, &str, usize); 4] = [
+            (BoundKind::State, "state", NX),
+            (BoundKind::Control, "control", NU),
+            (BoundKind::Path, "path", NG),
+            (BoundKind::Terminal, "terminal", NGT),
+        ];
+
+        #config_from_toml
+
+        /// One side of a bound or constraint that the returned iterate violates by more
+        /// than `tol_primal` (the runtime's `Violation`).
+        #[pyclass(frozen, get_all, module = #module)]
+        struct Violation {
+            /// What is violated: `"state"`, `"control"`, `"path"` or `"terminal"` (the
+            /// kinds of `Controller.set_bounds`).
+            kind: &'static str,
+            /// The stage (0 for the terminal constraints).
+            stage: usize,
+            /// The entry within its kind's block.
+            index: usize,
+            /// `"lower"` or `"upper"`.
+            side: &'static str,
+            /// By how much (positive).
+            amount: f64,
+            /// Whether the side is soft (allowed, at a price) or hard (the iterate is
+            /// infeasible).
+            soft: bool,
+        }
+
+        #[pymethods]
+        impl Violation {
+            fn __repr__(&self) -> String {
+                format!(
+                    "Violation(kind='{}', stage={}, index={}, side='{}', amount={:?}, soft={})",
+                    self.kind,
+                    self.stage,
+                    self.index,
+                    self.side,
+                    self.amount,
+                    if self.soft { "True" } else { "False" }
+                )
+            }
+        }
+
+        impl Violation {
+            fn of(v: &#krate::nmpc_runtime::Violation) -> Self {
+                Violation {
+                    kind: KINDS
+                        .iter()
+                        .find(|(k, _, _)| *k == v.kind)
+                        .map_or("unknown", |&(_, name, _)| name),
+                    stage: v.stage,
+                    index: v.index,
+                    side: match v.side {
+                        Side::Lower => "lower",
+                        Side::Upper => "upper",
+                    },
+                    amount: v.amount,
+                    soft: v.soft,
+                }
+            }
+        }
+
         /// What a step reports besides the control.
         #[pyclass(frozen, get_all, module = #module)]
         struct StepReport {
@@ -282,12 +356,19 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
             qp_iterations: u32,
             /// KKT stationarity residual.
             stationarity: f64,
-            /// Largest constraint violation.
+            /// Largest violation of the dynamics and the hard bounds and constraints.
             primal_feasibility: f64,
             /// Largest |multiplier · slack|.
             complementarity: f64,
             /// Wall-clock time of the solve (s).
             solve_time: f64,
+            /// The largest violation of a bound or constraint side, soft or hard (0 when
+            /// every side holds).
+            max_violation: f64,
+            /// The sides violated by more than `tol_primal` (a tuple of `Violation`).
+            violations: Py<PyTuple>,
+            /// How many of `violations` are soft.
+            soft_violations: usize,
         }
 
         #[pymethods]
@@ -296,7 +377,7 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
                 Ok(format!(
                     "StepReport(status={}, objective={:?}, iterations={}, qp_iterations={}, \
                      stationarity={:?}, primal_feasibility={:?}, complementarity={:?}, \
-                     solve_time={:?})",
+                     solve_time={:?}, max_violation={:?}, violations={}, soft_violations={})",
                     self.status.bind(py).repr()?,
                     self.objective,
                     self.iterations,
@@ -304,7 +385,10 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
                     self.stationarity,
                     self.primal_feasibility,
                     self.complementarity,
-                    self.solve_time
+                    self.solve_time,
+                    self.max_violation,
+                    self.violations.bind(py).repr()?,
+                    self.soft_violations
                 ))
             }
         }
@@ -326,6 +410,22 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
                 let c = controller().map_err(|e| {
                     PyRuntimeError::new_err(format!("cannot build the controller: {e}"))
                 })?;
+                Ok(Controller {
+                    inner: Mutex::new(c),
+                })
+            }
+
+            /// The controller of a configuration text in the format of `controller.toml`
+            /// (`[example]` is ignored; `qp`, if present, must be this module's backend).
+            /// A text that is not such a configuration, or one that does not fit the model
+            /// (lengths, bounds, weights), is a `ValueError`; settings the solver cannot be
+            /// set up with are a `RuntimeError`.
+            #[staticmethod]
+            fn from_toml(text: &str) -> PyResult<Self> {
+                let config = config_from_toml(text).map_err(|e| {
+                    PyValueError::new_err(format!("not a configuration of this controller: {e}"))
+                })?;
+                let c = #krate::Controller::new(Model, &config).map_err(error)?;
                 Ok(Controller {
                     inner: Mutex::new(c),
                 })
@@ -378,17 +478,11 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
                 lower: &Bound<'_, PyAny>,
                 upper: &Bound<'_, PyAny>,
             ) -> PyResult<()> {
-                let (which, n) = match kind {
-                    "state" => (BoundKind::State, NX),
-                    "control" => (BoundKind::Control, NU),
-                    "path" => (BoundKind::Path, NG),
-                    "terminal" => (BoundKind::Terminal, NGT),
-                    _ => {
-                        return Err(PyValueError::new_err(format!(
-                            "kind must be \"state\", \"control\", \"path\" or \"terminal\", \
-                             got {kind:?}"
-                        )))
-                    }
+                let Some(&(which, _, n)) = KINDS.iter().find(|(_, name, _)| *name == kind) else {
+                    return Err(PyValueError::new_err(format!(
+                        "kind must be \"state\", \"control\", \"path\" or \"terminal\", \
+                         got {kind:?}"
+                    )));
                 };
                 let read_side = |v: &Bound<'_, PyAny>, what: &str| -> PyResult<Vec<f64>> {
                     let v: Vec<f64> = v.extract().map_err(|e| {
@@ -435,11 +529,13 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
                     + Send,
             ) -> PyResult<(Bound<'py, PyAny>, StepReport)> {
                 let mut u = [0.0; NU];
+                // The violations are copied while the controller is locked: they belong to
+                // this step.
                 let result = py.detach(|| match self.inner.lock() {
-                    Ok(mut c) => Some(step(&mut c, &mut u)),
+                    Ok(mut c) => Some(step(&mut c, &mut u).map(|r| (r, c.violations().to_vec()))),
                     Err(_) => None,
                 });
-                let r = result
+                let (r, violated) = result
                     .ok_or_else(|| {
                         PyRuntimeError::new_err(
                             "a previous step panicked (a bug): call reset() before stepping again",
@@ -455,6 +551,9 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
                     primal_feasibility: r.residuals.primal_feasibility,
                     complementarity: r.residuals.complementarity,
                     solve_time: r.solve_time.as_secs_f64(),
+                    max_violation: r.max_violation,
+                    violations: PyTuple::new(py, violated.iter().map(Violation::of))?.unbind(),
+                    soft_violations: r.soft_violations,
                 };
                 Ok((array(py, &u)?, report))
             }
@@ -494,6 +593,7 @@ pub fn lib_rs(i: &Inputs<'_>) -> String {
             let c = config();
             m.add_class::<Controller>()?;
             m.add_class::<StepReport>()?;
+            m.add_class::<Violation>()?;
             m.add("Status", status_class(py)?)?;
             m.add_function(wrap_pyfunction!(model_dynamics, m)?)?;
             m.add("NX", NX)?;
@@ -532,6 +632,7 @@ import numpy.typing as npt
 __all__ = [
     "Controller",
     "StepReport",
+    "Violation",
     "Status",
     "model_dynamics",
     "NX",
@@ -577,6 +678,30 @@ class Status(enum.IntEnum):
 
 {members}
 @final
+class Violation:
+    """One side of a bound or constraint that a step's iterate violates by more than
+    tol_primal."""
+
+    @property
+    def kind(self) -> Literal["state", "control", "path", "terminal"]:
+        """What is violated (the kinds of Controller.set_bounds)."""
+    @property
+    def stage(self) -> int:
+        """The stage (0 for the terminal constraints)."""
+    @property
+    def index(self) -> int:
+        """The entry within its kind's block."""
+    @property
+    def side(self) -> Literal["lower", "upper"]: ...
+    @property
+    def amount(self) -> float:
+        """By how much (positive)."""
+    @property
+    def soft(self) -> bool:
+        """Whether the side is soft (allowed, at a price) or hard (the iterate is
+        infeasible)."""
+
+@final
 class StepReport:
     """What a step reports besides the control."""
 
@@ -600,6 +725,18 @@ class StepReport:
     @property
     def solve_time(self) -> float:
         """Wall-clock time of the solve (s)."""
+    @property
+    def max_violation(self) -> float:
+        """The largest violation of a bound or constraint side, soft or hard (0 when every
+        side holds)."""
+    @property
+    def violations(self) -> Tuple[Violation, ...]:
+        """The sides violated by more than tol_primal. With soft constraints
+        ([soft.state], [soft.path], [soft.terminal] in controller.toml) a solved step may
+        have soft ones; a hard one means the iterate is infeasible."""
+    @property
+    def soft_violations(self) -> int:
+        """How many of violations are soft."""
 
 @final
 class Controller:
@@ -608,6 +745,12 @@ class Controller:
     serialised)."""
 
     def __init__(self) -> None: ...
+    @staticmethod
+    def from_toml(text: str) -> "Controller":
+        """The controller of a configuration text in the format of controller.toml
+        ([example] is ignored; qp, if present, must be this module's backend). Raises
+        ValueError for a text that is not such a configuration or does not fit the model,
+        RuntimeError for settings the solver cannot be set up with."""
     def step(
         self, x: _Vector, params: Optional[_Vector] = None
     ) -> Tuple[npt.NDArray[np.float64], StepReport]:

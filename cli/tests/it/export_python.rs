@@ -16,8 +16,9 @@ use std::process::Command;
 use nmpc::prelude::*;
 
 use super::export::{
-    assert_bench_line, assert_matches, export_only, model_file, run, step_lines, thesis_reference,
-    THESIS_CONFIG,
+    assert_bench_line, assert_matches, assert_violations_match, export_only, hard_config,
+    model_file, run, soft_config, step_lines, thesis_reference, violations_reference,
+    THESIS_CONFIG, VIOLATION_STEPS,
 };
 
 /// What the virtual environment gets from PyPI: the build backend (in the range that
@@ -168,9 +169,65 @@ assert public == {n for n in declared if not n.startswith("_")}, (public, set(de
 assert declared["__all__"] == hc.__all__, (declared["__all__"], hc.__all__)
 assert set(hc.__all__) == public
 assert declared["Status"] == {m.name for m in hc.Status}
-for cls in ("Controller", "StepReport"):
+for cls in ("Controller", "StepReport", "Violation"):
     members = {n for n in dir(getattr(hc, cls)) if not n.startswith("_")}
     assert members == declared[cls] - {"__init__"}, (cls, members, declared[cls])
+print("ok")
+"#;
+
+/// Soft and hard state bounds from Python: argv holds the soft and the hard configuration
+/// texts' files and then, per step of `VIOLATION_STEPS`, `label:soft:x1,x2,x3` (`soft` 1 or
+/// 0). Prints each step's report and violated sides as the C test does (kinds and sides by
+/// their C codes, for `violations_reference`), checks `Controller.from_toml`'s errors, and
+/// prints `ok` at the end.
+const VIOLATIONS_TEST: &str = r#"
+import math
+import pathlib
+import sys
+
+import holonomic_controller as hc
+
+KINDS = ["state", "control", "path", "terminal"]
+SIDES = ["lower", "upper"]
+
+soft_text, hard_text = (pathlib.Path(p).read_text() for p in sys.argv[1:3])
+controllers = {"1": hc.Controller.from_toml(soft_text), "0": hc.Controller.from_toml(hard_text)}
+for arg in sys.argv[3:]:
+    label, soft, x = arg.split(":")
+    u, r = controllers[soft].step([float(v) for v in x.split(",")])
+    assert isinstance(r.violations, tuple) and all(isinstance(v, hc.Violation) for v in r.violations)
+    assert r.soft_violations == sum(v.soft for v in r.violations), r
+    assert f"max_violation={r.max_violation!r}" in repr(r), repr(r)
+    print(
+        f"{label}: status={int(r.status)} max_violation={r.max_violation!r} "
+        f"violations={len(r.violations)} soft_violations={r.soft_violations}"
+    )
+    for v in r.violations:
+        assert isinstance(v.soft, bool) and 0.0 < v.amount <= r.max_violation, v
+        assert repr(v).startswith(f"Violation(kind={v.kind!r}, stage={v.stage}, "), repr(v)
+        print(
+            f"{label} violation: kind={KINDS.index(v.kind)} stage={v.stage} index={v.index} "
+            f"side={SIDES.index(v.side)} amount={v.amount!r} soft={int(v.soft)}"
+        )
+
+def raises(exc, message, f, *args):
+    try:
+        f(*args)
+    except exc as e:
+        assert message in str(e), f"{e!r} does not say {message!r}"
+    else:
+        raise AssertionError(f"{f.__name__}{args} did not raise {exc.__name__}")
+
+# Texts that are no configuration of this controller, or do not fit the model.
+raises(ValueError, "not a configuration of this controller", hc.Controller.from_toml, "horizon = [")
+raises(ValueError, "speed", hc.Controller.from_toml, "horizon = 2\ndt = 0.1\nspeed = 1\n")
+raises(ValueError, "riccati", hc.Controller.from_toml, 'qp = "clarabel"\n' + soft_text)
+raises(ValueError, "invalid problem", hc.Controller.from_toml,
+       soft_text.replace("params = [0.025, 1.0, 1.0, 2.0, 0.05, 0.05, 0.1]", "params = [1.0]"))
+# The built-in configuration has no soft constraint, and the thesis' start violates nothing.
+_, r = hc.Controller().step(hc.EXAMPLE_X0)
+assert r.status is hc.Status.SOLVED and r.violations == () and r.soft_violations == 0, r
+assert r.max_violation <= 1e-6, r
 print("ok")
 "#;
 
@@ -262,6 +319,28 @@ fn the_thesis_holonomic_model_runs_from_python_and_matches_the_macro_path() {
     let statuses = SolveStatus::ALL.map(|s| format!("{s}:{}", s.code()));
     let out = run(Command::new(&python).arg(&script).args(statuses));
     assert_eq!(out.trim(), "ok");
+
+    // Soft and hard state bounds: the reports and violations of the runtime's `Controller`
+    // for the same configuration texts and states.
+    let script = base.join(format!("{name}-violations.py"));
+    std::fs::write(&script, VIOLATIONS_TEST).unwrap();
+    let (soft, hard) = (
+        base.join(format!("{name}-soft.toml")),
+        base.join(format!("{name}-hard.toml")),
+    );
+    std::fs::write(&soft, soft_config()).unwrap();
+    std::fs::write(&hard, hard_config()).unwrap();
+    let steps = VIOLATION_STEPS.map(|(label, is_soft, x)| {
+        let x: Vec<String> = x.iter().map(|v| format!("{v:?}")).collect();
+        format!("{label}:{}:{}", u8::from(is_soft), x.join(","))
+    });
+    let out = run(Command::new(&python)
+        .arg(&script)
+        .arg(&soft)
+        .arg(&hard)
+        .args(steps));
+    assert!(out.trim_end().ends_with("\nok"), "{out}");
+    assert_violations_match(&out, &violations_reference());
 
     // The type stubs against the module (mypy's stubtest: every name, signature and
     // property), and the example against the stubs. Allowed: the extension module inside
