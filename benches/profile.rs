@@ -13,7 +13,8 @@
 //! `--warm-floor F` its `warm_start_floor` (the floor of a warm start's slacks and
 //! multipliers), `--globalization merit|filter|full` the loop's step acceptance, `--no-soc`
 //! turns the filter's second-order correction off, `--regularization mirror|clip` sets the
-//! convexification.
+//! convexification, `--no-recentre` turns off the Riccati backend's re-centring of stalled
+//! warm starts (`recentre_stalled_warm_start`).
 //!
 //! `benches/profile.sh` runs this for every scenario and sums the inclusive instruction
 //! counts into the parts of a solve (kernels, QP assembly, QP solve, globalisation, rest).
@@ -35,8 +36,8 @@ fn profile_loop<M: Model + Clone, Q: QpSolver>(
     r: &Replay<M>,
     sqp: &mut nmpc::Sqp<M, Q>,
     mode: SqpMode,
-) -> (f64, u64, usize) {
-    let (mut total, mut qp_iterations, mut iterations) = (0.0, 0, 0);
+) -> (f64, u64, usize, u32) {
+    let (mut total, mut qp_iterations, mut iterations, mut worst_qp) = (0.0, 0, 0, 0);
     for n in 0..r.len() {
         let sol = match mode {
             SqpMode::RealTimeIteration => r.rti(sqp, n),
@@ -44,9 +45,10 @@ fn profile_loop<M: Model + Clone, Q: QpSolver>(
         };
         total += sol.objective;
         qp_iterations += u64::from(sol.qp_iterations);
+        worst_qp = worst_qp.max(sol.qp_iterations);
         iterations += sol.iterations;
     }
-    (total, qp_iterations, iterations)
+    (total, qp_iterations, iterations, worst_qp)
 }
 
 /// The command line after the scenario.
@@ -63,6 +65,8 @@ struct Options<'a> {
     no_soc: bool,
     /// Overrides the loop's regularisation.
     regularization: Option<nmpc::Regularization>,
+    /// Turns the re-centring of stalled warm starts off.
+    no_recentre: bool,
 }
 
 /// The positive, finite value following option `name`.
@@ -90,12 +94,14 @@ impl<'a> Options<'a> {
             globalization: None,
             no_soc: false,
             regularization: None,
+            no_recentre: false,
         };
         let mut rest = rest.iter();
         while let Some(arg) = rest.next() {
             match arg.as_str() {
                 "rti" => options.mode = SqpMode::RealTimeIteration,
                 "--no-soc" => options.no_soc = true,
+                "--no-recentre" => options.no_recentre = true,
                 "--regularization" => {
                     options.regularization = Some(match rest.next().map(String::as_str) {
                         Some("mirror") => nmpc::Regularization::Mirror,
@@ -133,7 +139,7 @@ fn run<M: Model + Clone>(mut r: Replay<M>, options: &Options) {
     if options.no_soc {
         r.settings.second_order_correction = false;
     }
-    let (total, qp_iterations, iterations) = match options.backend {
+    let (total, qp_iterations, iterations, worst_qp) = match options.backend {
         "riccati" => {
             let mut settings = r.riccati.clone().expect("riccati");
             if let Some(t) = options.riccati_tol {
@@ -142,6 +148,9 @@ fn run<M: Model + Clone>(mut r: Replay<M>, options: &Options) {
             }
             if let Some(f) = options.warm_floor {
                 settings.warm_start_floor = f;
+            }
+            if options.no_recentre {
+                settings.recentre_stalled_warm_start = false;
             }
             let mut sqp = r.solver::<RiccatiQp>(settings, mode);
             profile_loop(&r, &mut sqp, mode)
@@ -153,7 +162,8 @@ fn run<M: Model + Clone>(mut r: Replay<M>, options: &Options) {
         other => unreachable!("backend {other} passed Options::parse"),
     };
     println!(
-        "{}: {} solves, Σ V_N = {}, {:.2} SQP and {:.2} QP iterations per solve",
+        "{}: {} solves, Σ V_N = {}, {:.2} SQP and {:.2} QP iterations per solve, \
+         {worst_qp} QP iterations in the worst",
         r.name,
         r.len(),
         black_box(total),
@@ -171,7 +181,7 @@ fn main() {
     let (name, options) = match parsed {
         Ok(parsed) => parsed,
         Err(e) => {
-            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T] [--warm-floor F] [--globalization merit|filter|full] [--no-soc] [--regularization mirror|clip]");
+            eprintln!("{e}\nusage: profile SCENARIO riccati|clarabel [rti] [--riccati-tol T] [--warm-floor F] [--globalization merit|filter|full] [--no-soc] [--regularization mirror|clip] [--no-recentre]");
             std::process::exit(2);
         }
     };

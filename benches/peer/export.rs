@@ -2,8 +2,8 @@
 //! acados (`benches/peer/run_acados.sh`): re-solves every recorded thesis loop and every
 //! zoo loop (`benches/support`) and writes, per scenario, the OCP (dimensions, sampling
 //! time, bounds per stage, parameters per step and stage, tolerances), the recorded states,
-//! and our objective, iterations, status and solve time per state as JSON, for the full SQP
-//! and for the real-time iteration.
+//! and our objective, iterations (SQP and QP), status and solve time per state as JSON, for
+//! the full SQP and for the real-time iteration.
 //!
 //! ```sh
 //! cargo run --release --example peer_export -- OUT.json [FILTER...]
@@ -75,6 +75,7 @@ fn export<M: Model + Clone, Q: QpSolver>(
     let mut objective = vec![0.0; len];
     let mut iterations = vec![0usize; len];
     let mut status = vec![String::new(); len];
+    let mut qp_iterations = vec![0u32; len];
     for _ in 0..REPEATS {
         for n in 0..len {
             if n == 0 {
@@ -87,6 +88,7 @@ fn export<M: Model + Clone, Q: QpSolver>(
             wall[n].push(t.elapsed().as_secs_f64() * 1e6);
             objective[n] = sol.objective;
             iterations[n] = sol.iterations;
+            qp_iterations[n] = sol.qp_iterations;
             status[n] = format!("{:?}", sol.status);
         }
     }
@@ -99,6 +101,7 @@ fn export<M: Model + Clone, Q: QpSolver>(
     let mut rti_cpu = vec![Vec::new(); len];
     let mut rti_wall = vec![Vec::new(); len];
     let mut rti_objective = vec![0.0; len];
+    let mut rti_qp_iterations = vec![0u32; len];
     for _ in 0..REPEATS {
         for n in 0..len {
             let (t, c) = (Instant::now(), thread_cpu_time());
@@ -106,6 +109,7 @@ fn export<M: Model + Clone, Q: QpSolver>(
             rti_cpu[n].push((thread_cpu_time() - c).as_secs_f64() * 1e6);
             rti_wall[n].push(t.elapsed().as_secs_f64() * 1e6);
             rti_objective[n] = sol.objective;
+            rti_qp_iterations[n] = sol.qp_iterations;
         }
     }
     let rti_wall: Vec<f64> = rti_wall.iter_mut().map(|v| median(v)).collect();
@@ -188,11 +192,18 @@ fn export<M: Model + Clone, Q: QpSolver>(
     );
     let statuses: Vec<String> = status.iter().map(|s| format!("\"{s}\"")).collect();
     let iterations: Vec<String> = iterations.iter().map(|i| i.to_string()).collect();
+    let counts = |v: &[u32]| {
+        v.iter()
+            .map(|i| i.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
     let _ = write!(
         out,
         "\"states\":{},\"ours\":{{\"objective\":{},\"iterations\":[{}],\"status\":[{}],\
          \"wall_us\":{},\"cpu_us\":{},\"rti_objective\":{},\"rti_wall_us\":{},\
-         \"rti_cpu_us\":{},\"cold_cost_only_iterations\":{gn_iterations},\
+         \"rti_cpu_us\":{},\"qp_iterations\":[{}],\"rti_qp_iterations\":[{}],\
+         \"cold_cost_only_iterations\":{gn_iterations},\
          \"cold_cost_only_objective\":{},\"cold_cost_only_status\":\"{gn_status}\"}}}}",
         matrix(r.states.iter().map(Vec::as_slice)),
         array(&objective),
@@ -203,6 +214,8 @@ fn export<M: Model + Clone, Q: QpSolver>(
         array(&rti_objective),
         array(&rti_wall),
         array(&rti_cpu),
+        counts(&qp_iterations),
+        counts(&rti_qp_iterations),
         num(gn_objective),
     );
     eprintln!(

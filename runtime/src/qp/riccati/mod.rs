@@ -108,6 +108,22 @@ pub struct RiccatiSettings {
     /// Newton–Euler arm 2.35 → 1.42, Lagrangian arm 2.07 → 1.07, with Σ V_N along the
     /// loops unchanged to 10⁻⁸ relative.
     pub warm_start_floor: f64,
+    /// Re-centre a warm start that has stalled: once per solve, when a step is shorter
+    /// than `0.1` right after one shorter than `0.5`, every slack and multiplier is raised
+    /// to the iterate's largest relative residual (clamped to `[10⁻⁶, 1]`), keeping `y`
+    /// and `π`. A guess whose slacks and multipliers sit on the boundary
+    /// (`sλ = floor²`) while the new QP's residuals are of order one cannot move: its
+    /// steps shrink to `10⁻⁷…10⁻¹³` for many iterations. A warm start whose short first
+    /// step is followed by a full one (`α₁ ≈ 1`, as after most of the thesis loops' short
+    /// first steps) is not touched. Measured (`benches/RESULTS.md`,
+    /// "Re-centring a stalled warm start"): along the zoo's real-time iterations, QP
+    /// iterations per step mean / worst, cart-pole 2.31 / 20 → 1.88 / 11, unicycle 3.29 /
+    /// 30 → 2.55 / 15, quadrotor 1.17 / 14 → 1.10 / 7, chains and CSTR unchanged; along the
+    /// thesis loops, per real-time iteration, holonomic 1.10 / 14 → 1.08 / 8, sinusoid
+    /// 3.11 / 42 → 2.36 / 42, square 10.28 / 53 → 10.47 / 42, and per full solve sinusoid
+    /// 2.56 → 2.47, square 11.48 / 81 → 12.32 / 75 (the one loop that takes more), with
+    /// the same SQP iterations and Σ V_N to 10⁻¹¹ relative everywhere.
+    pub recentre_stalled_warm_start: bool,
 }
 
 impl Default for RiccatiSettings {
@@ -121,6 +137,7 @@ impl Default for RiccatiSettings {
             warm_start: true,
             warm_start_max_iter: 30,
             warm_start_floor: 1e-6,
+            recentre_stalled_warm_start: true,
         }
     }
 }
@@ -279,6 +296,10 @@ impl RiccatiQp {
         } else {
             self.settings.max_iter
         };
+        // The previous step, and whether a stalled warm start has been re-centred (see
+        // `RiccatiSettings::recentre_stalled_warm_start`).
+        let mut previous_alpha = 1.0f64;
+        let mut recentred = !(self.warm && self.settings.recentre_stalled_warm_start);
         for it in 0..limit {
             let r = self.residuals();
             if !r.finite() {
@@ -337,6 +358,11 @@ impl RiccatiQp {
                 alpha
             };
             self.take_step(alpha);
+            if !recentred && it >= 1 && alpha < 0.1 && previous_alpha < 0.5 {
+                recentred = true;
+                self.recentre();
+            }
+            previous_alpha = alpha;
         }
         // The last step may have converged.
         let r = self.residuals();
@@ -344,6 +370,20 @@ impl RiccatiQp {
             return QpStatus::Solved;
         }
         QpStatus::Failed
+    }
+
+    /// Re-centres a stalled warm start (see
+    /// `RiccatiSettings::recentre_stalled_warm_start`): every hard side's slack and
+    /// multiplier is raised to the largest relative residual at the iterate, clamped to
+    /// `[10⁻⁶, 1]`, so that the complementarity is no longer far below the infeasibility.
+    fn recentre(&mut self) {
+        let r = self.residuals();
+        let residual = (r.dual / self.scale_gradient)
+            .max(r.dynamics / self.scale_residual)
+            .max(r.rows / self.scale_rhs);
+        if residual.is_finite() {
+            self.rows.raise_to(residual.clamp(1e-6, 1.0));
+        }
     }
 
     /// The starting point of CVXOPT's `coneqp`: `y` minimises `½yᵀHy + gᵀy + ½‖Cy − b‖²`

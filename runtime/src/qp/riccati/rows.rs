@@ -458,6 +458,18 @@ impl Rows {
         self.soft.unit_start();
     }
 
+    /// Raises every slack and multiplier of the hard sides to at least `delta` (see
+    /// `RiccatiQp::interior_point`: the re-centring of a stalled warm start). The soft
+    /// sides keep theirs: their multipliers are capped by the penalty weights.
+    pub fn raise_to(&mut self, delta: f64) {
+        let m = self.sides;
+        for v in [&mut self.s[..m], &mut self.lambda[..m]] {
+            for x in v.iter_mut() {
+                *x = x.max(delta);
+            }
+        }
+    }
+
     /// After the least-squares solve: `η ← Δη`, and `s = b − σaᵀy`, `λ = −s`, each shifted
     /// into the positive orthant (by `1 − min` if its minimum is not positive).
     pub fn finish_start(&mut self, y: &[f64]) {
