@@ -76,6 +76,8 @@ extern crate alloc;
 mod prelude;
 
 mod dense;
+mod riccati;
+mod shape;
 
 pub mod clock;
 pub mod closed_loop;

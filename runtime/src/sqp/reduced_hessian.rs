@@ -29,14 +29,14 @@ use crate::prelude::*;
 
 use crate::layout::OcpDims;
 use crate::model::Model;
-use crate::qp::riccati::recursion::{Pivots, Recursion};
+use crate::riccati::{Pivots, Recursion};
 #[cfg(test)]
-use crate::qp::riccati::shape::Dynamic;
-use crate::qp::riccati::shape::{Fixed, Shape};
+use crate::shape::Dynamic;
+use crate::shape::{Fixed, Shape};
 
-/// The test's storage, sized at set-up: the factorisation is the Riccati backend's own
-/// recursion (`qp::riccati::recursion`) with strict pivots, so the test costs one of
-/// that backend's factorisations; [`ReducedHessian::is_positive_definite`] does not
+/// The test's storage, sized at set-up: the factorisation is the Riccati recursion
+/// ([`crate::riccati`], the one the Riccati backend solves its Newton systems with) with
+/// strict pivots, so the test costs one of that backend's factorisations; [`ReducedHessian::is_positive_definite`] does not
 /// allocate.
 #[derive(Clone, Debug)]
 pub struct ReducedHessian {

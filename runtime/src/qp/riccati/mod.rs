@@ -16,7 +16,7 @@
 //! to zero. Eliminating the rows' directions (`rows`) leaves the KKT system of an
 //! equality-constrained OCP with stage Hessians `H̃_k = H_k + Σ w a aᵀ` and gradients
 //! `q̃ = r_d + Σ γ a` (block diagonal, because every row involves one stage), which the
-//! Riccati recursion (`recursion`) solves in `O(N (NX+NU)³)`. It is factorised once per
+//! Riccati recursion (`crate::riccati`) solves in `O(N (NX+NU)³)`. It is factorised once per
 //! iteration and reused for the corrector, whose right-hand side only needs the vector
 //! sweeps. Each step goes a fraction of the way to the boundary of the positive orthant,
 //! and, once the residuals are within their tolerances, no further than the minimum of `μ`
@@ -39,19 +39,17 @@ use crate::prelude::*;
 
 use crate::dense;
 
-pub(crate) mod recursion;
 mod rows;
-pub(crate) mod shape;
 mod soft;
 
 use crate::clock::Instant;
 
-use self::recursion::{Pivots, Recursion, PIVOT_FLOOR};
 use self::rows::{norm_inf, Rows, Step};
-use self::shape::{Dynamic, Fixed, Shape};
 use super::{QpData, QpError, QpGuess, QpSolution, QpSolver, QpStatus, QpStructure};
 use crate::layout::OcpDims;
 use crate::model::Model;
+use crate::riccati::{Pivots, Recursion, PIVOT_FLOOR};
+use crate::shape::{Dynamic, Fixed, Shape};
 
 /// Settings of the Riccati interior-point backend.
 #[derive(Clone, Debug, PartialEq)]
@@ -422,7 +420,7 @@ impl RiccatiQp {
 }
 
 impl RiccatiQp {
-    /// The backend with kernels for shape `S` (see [`shape`]).
+    /// The backend with kernels for shape `S` (see [`crate::shape`]).
     fn build<S: Shape>(
         s: &QpStructure,
         initial: &QpData<'_>,

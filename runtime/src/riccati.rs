@@ -1,13 +1,17 @@
 //! The Riccati recursion: factorisation and solution of the stage-structured Newton
-//! system of the interior-point method,
+//! system of an equality-constrained OCP,
 //!
 //! ```text
 //! min ½ Σ_k Δy_kᵀ H̃_k Δy_k + q̃ᵀΔy   s.t.  Δx_0 = −r_e,0,  Δx_{k+1} = J_k Δz_k − r_e,k+1,
 //! ```
 //!
-//! with `J_k = [A_k | B_k]` and multipliers `Δπ` of the equalities. With `P_{k+1}` and
-//! `p_{k+1}` the quadratic and linear terms of the cost-to-go (`P_N = H̃_N`, `p_N = q̃_N`),
-//! stage `k` forms
+//! with `J_k = [A_k | B_k]` and multipliers `Δπ` of the equalities. It is the linear algebra
+//! of the OCP's stage structure rather than of one QP method, so it lives here, beside
+//! [`crate::dense`], and has two users: the Riccati interior-point backend
+//! ([`crate::qp::riccati`], whose Newton systems it solves, small pivots regularised) and the
+//! SQP's test of the reduced Hessian (`sqp::reduced_hessian`, which only factorises, with
+//! strict pivots). With `P_{k+1}` and `p_{k+1}` the quadratic and linear terms of the
+//! cost-to-go (`P_N = H̃_N`, `p_N = q̃_N`), stage `k` forms
 //!
 //! ```text
 //! M = H̃_k + J_kᵀ P_{k+1} J_k,   t = p_{k+1} − P_{k+1} r_e,k+1,   v = q̃_k + J_kᵀ t,
@@ -27,18 +31,20 @@
 //! `NX²·NZ` (for `P_{k+1} J_k`, less with structural zeros of `J_k`) `+ NX·NZ²/2 + NU³/6 +
 //! NU²·NX/2 + NX²·NU/2` multiply-adds. Both products run as matrix–vector products down
 //! contiguous columns (`J_kᵀ` is transposed once per stage for the second), four columns
-//! at a time (`crate::dense`), and the whole recursion is compiled a second time for AVX2,
-//! chosen at run time where the CPU has it.
+//! at a time (`crate::dense`). The kernels are written once, generic over the stage
+//! [`Shape`] (constant dimensions where the model type is known, see [`crate::shape`]),
+//! compiled a second time for AVX2, and the instantiation is picked once, when
+//! [`Recursion::new`] builds the storage, AVX2 where the CPU running the solver has it.
 
 use crate::prelude::*;
 
-use super::shape::Shape;
 pub use crate::dense::Pivots;
 use crate::dense::{
     add_matrix_vector, add_times, add_transpose_times, axpy, cholesky, dot, mirror_lower, mul,
     transpose, Lower, BLOCKED_FROM,
 };
 use crate::layout::OcpDims;
+use crate::shape::Shape;
 
 /// Smallest pivot of the control block's Cholesky factor in the interior-point method,
 /// relative to its diagonal entry (see [`Pivots::Regularize`]).
@@ -363,7 +369,7 @@ fn solve<S: Shape>(
 mod tests {
     use super::*;
     use crate::dense::tests::values;
-    use crate::qp::riccati::shape::Dynamic;
+    use crate::shape::Dynamic;
 
     /// `(NX, NU)` on both sides of `BLOCKED_FROM`.
     const SHAPES: [(usize, usize); 2] = [(4, 1), (13, 3)];

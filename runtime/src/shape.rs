@@ -1,13 +1,12 @@
 //! Stage dimensions as compile-time constants where they are known.
 //!
-//! The stage blocks of the Riccati recursion are tiny (`NX + NU` is 4 to 12 in the thesis'
-//! models), so loops whose trip counts the compiler cannot see spend more on loop control
-//! and bounds checks than on arithmetic. The hot kernels are therefore generic over a
+//! The stage blocks of the Riccati recursion ([`crate::riccati`]) are tiny (`NX + NU` is 4
+//! to 12 in the thesis' models), so loops whose trip counts the compiler cannot see spend
+//! more on loop control and bounds checks than on arithmetic. The hot kernels are therefore generic over a
 //! [`Shape`]: [`Fixed`] reads `NX` and `NU` from the model type, so that after
 //! monomorphisation every loop bound is a constant and the kernels unroll; [`Dynamic`]
 //! reads them from [`OcpDims`] at run time (for backends built without a model type).
-//! There is one implementation of each kernel, instantiated once per model that uses the
-//! backend.
+//! There is one implementation of each kernel, instantiated once per model that uses it.
 
 use core::marker::PhantomData;
 
