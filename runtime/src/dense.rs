@@ -265,7 +265,7 @@ pub enum Pivots {
     /// definiteness with a margin (see `sqp::reduced_hessian`).
     Require(f64),
     /// Fail unless every pivot is positive: the plain test of positive definiteness (the
-    /// convexifier's, see [`crate::linalg::is_positive_definite`]).
+    /// convexifier's, see [`crate::linalg::SymmetricKernels::is_positive_definite`]).
     Positive,
 }
 
@@ -274,7 +274,7 @@ pub enum Pivots {
 /// the lower triangle only, and `1 / L[j, j]` into `inverse_diagonal` (`n` entries; the
 /// columns are scaled by it too, one division per column). The one Cholesky kernel of
 /// the runtime: the Riccati recursion's control blocks and the convexifier's test
-/// ([`crate::linalg::is_positive_definite`]).
+/// ([`crate::linalg::SymmetricKernels::is_positive_definite`]).
 ///
 /// Left-looking by columns: column `j` from the diagonal down receives
 /// `A_·j −= Σ_{k<j} L_·k L_jk`, four columns `k` at a time ([`add_four_columns`]; the

@@ -1,9 +1,20 @@
-//! Small dense linear algebra on caller-provided buffers (no allocation).
+//! Small dense linear algebra on caller-provided buffers (no allocation): the symmetric
+//! eigen-decomposition and the Cholesky test of the convexifier's blocks.
+//!
+//! Both run on the connected components of a Hessian block's sparsity pattern, mostly 2 to
+//! 9 variables, where loop control costs as much as the arithmetic. Their bodies are
+//! therefore generic over the [`Order`] of the matrix, and [`SymmetricKernels::new`]
+//! instantiates them for one order, once, at set-up ([`crate::shape::for_order`]: with a
+//! constant order, whose loops the compiler unrolls, for the small ones). The arithmetic
+//! and its order are the same in every instantiation, so they compute the same bits.
+
+use core::fmt;
 
 #[allow(unused_imports)] // only `FloatMath`, unused where `std` is linked
 use crate::prelude::*;
 
 use crate::dense::{cholesky, Pivots};
+use crate::shape::{for_order, Order, OrderGeneric};
 
 /// Maximum implicit-QL iterations per eigenvalue (it typically needs one to three).
 const MAX_QL_ITERATIONS: usize = 64;
@@ -36,23 +47,99 @@ fn scaled_hypot(a: f64, b: f64) -> f64 {
     }
 }
 
-/// Eigen-decomposition `A = V diag(λ) Vᵀ` of a symmetric `n × n` matrix.
-///
-/// `a` holds `A` column-major (only read). On success `vectors` (`n²`) holds orthonormal
-/// eigenvectors as columns and `values` (`n`) the eigenvalues (unsorted), with `work` (`n`)
-/// as scratch. Householder reflections reduce `A` to tridiagonal form, and the implicit QL
-/// method with Wilkinson-type shifts diagonalises it, accumulating every transformation
-/// in `V` (the EISPACK `tred2`/`tql2` pair, in the form of the public-domain JAMA
-/// library): about `(4/3 + 6·its) n³` flops. Returns `false` for non-finite input or if
-/// the QL iteration does not converge, never panics.
-///
-/// The algorithm squares entries and multiplies sub-diagonal entries together, which
-/// overflows for entries beyond about `1e154` and silently underflows (wrong results)
-/// below about `1e-154`. It is therefore applied to `2⁻ᵏ A` with `2ᵏ ≤ max |A_ij| <
-/// 2ᵏ⁺¹`, and the eigenvalues are scaled back by `2ᵏ`. Every operation of the algorithm
-/// is homogeneous in the scale of `A` (its shifts and rotations are ratios) and scaling
-/// by a power of two is exact, so for matrices in the normal range the result is bit
-/// for bit that of the unscaled computation.
+/// [`eigen`]'s signature: `(a, n, vectors, values, work)`.
+type EigenKernel = fn(&[f64], usize, &mut [f64], &mut [f64], &mut [f64]) -> bool;
+
+/// [`cholesky_succeeds`]'s signature: `(a, n, scratch)`.
+type CholeskyKernel = fn(&[f64], usize, &mut [f64]) -> bool;
+
+/// The eigen-decomposition and the Cholesky test of symmetric `n × n` matrices,
+/// instantiated for one order `n` (see the [module documentation](self)). Built at set-up,
+/// once per order, so that the calls do not dispatch on `n`.
+#[derive(Clone, Copy)]
+pub struct SymmetricKernels {
+    n: usize,
+    /// [`eigen`] for order `n`.
+    eigen: EigenKernel,
+    /// [`cholesky_succeeds`] for order `n`.
+    positive_definite: CholeskyKernel,
+}
+
+impl fmt::Debug for SymmetricKernels {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("SymmetricKernels")
+            .field("n", &self.n)
+            .finish_non_exhaustive()
+    }
+}
+
+impl OrderGeneric for SymmetricKernels {
+    type Kernel = Self;
+
+    fn instantiate<O: Order>(order: O) -> Self {
+        Self {
+            n: order.n(),
+            eigen: eigen::<O>,
+            // The Cholesky test of the larger orders (the run-time instantiation) runs its
+            // AVX2 build where the CPU has it, as the Riccati recursion does; the constant
+            // small orders run the portable one, as they did when the AVX2 build was added
+            // for the large blocks (`benches/RESULTS.md`, dense kernels).
+            positive_definite: if O::CONSTANT {
+                cholesky_succeeds::<O>
+            } else {
+                wide::cholesky_succeeds::<O>()
+            },
+        }
+    }
+}
+
+impl SymmetricKernels {
+    /// The kernels for `n × n` matrices.
+    pub fn new(n: usize) -> Self {
+        for_order::<Self>(n)
+    }
+
+    /// Eigen-decomposition `A = V diag(λ) Vᵀ` of a symmetric `n × n` matrix.
+    ///
+    /// `a` holds `A` column-major (only read). On success `vectors` (`n²`) holds
+    /// orthonormal eigenvectors as columns and `values` (`n`) the eigenvalues (unsorted),
+    /// with `work` (`n`) as scratch. Householder reflections reduce `A` to tridiagonal
+    /// form, and the implicit QL method with Wilkinson-type shifts diagonalises it,
+    /// accumulating every transformation in `V` (the EISPACK `tred2`/`tql2` pair, in the
+    /// form of the public-domain JAMA library): about `(4/3 + 6·its) n³` flops. Returns
+    /// `false` for non-finite input or if the QL iteration does not converge, never
+    /// panics.
+    ///
+    /// The algorithm squares entries and multiplies sub-diagonal entries together, which
+    /// overflows for entries beyond about `1e154` and silently underflows (wrong results)
+    /// below about `1e-154`. It is therefore applied to `2⁻ᵏ A` with `2ᵏ ≤ max |A_ij| <
+    /// 2ᵏ⁺¹`, and the eigenvalues are scaled back by `2ᵏ`. Every operation of the
+    /// algorithm is homogeneous in the scale of `A` (its shifts and rotations are ratios)
+    /// and scaling by a power of two is exact, so for matrices in the normal range the
+    /// result is bit for bit that of the unscaled computation.
+    pub fn symmetric_eigen(
+        &self,
+        a: &[f64],
+        vectors: &mut [f64],
+        values: &mut [f64],
+        work: &mut [f64],
+    ) -> bool {
+        (self.eigen)(a, self.n, vectors, values, work)
+    }
+
+    /// Whether the symmetric `n × n` matrix `a` (column-major) is positive definite, by
+    /// attempting its Cholesky factorisation `A = L Lᵀ` ([`crate::dense::cholesky`] with
+    /// positive pivots) in `scratch` (`n² + n` entries): it exists, with positive pivots,
+    /// exactly for positive definite matrices. `a` is not modified; non-finite entries give
+    /// `false` (they make a pivot infinite or NaN).
+    pub fn is_positive_definite(&self, a: &[f64], scratch: &mut [f64]) -> bool {
+        (self.positive_definite)(a, self.n, scratch)
+    }
+}
+
+/// [`SymmetricKernels::symmetric_eigen`] for one matrix of order `n` (the kernels are
+/// instantiated on every call; a solver keeps a [`SymmetricKernels`] instead).
+#[cfg(test)]
 pub fn symmetric_eigen(
     a: &[f64],
     n: usize,
@@ -60,24 +147,14 @@ pub fn symmetric_eigen(
     values: &mut [f64],
     work: &mut [f64],
 ) -> bool {
-    if n == 0 {
-        return true;
-    }
-    if !a[..n * n].iter().all(|x| x.is_finite()) {
-        return false;
-    }
-    let largest = a[..n * n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let (down, up) = power_of_two_scale(largest);
-    let v = &mut vectors[..n * n];
-    for (x, &y) in v.iter_mut().zip(&a[..n * n]) {
-        *x = y * down;
-    }
-    let (d, e) = (&mut values[..n], &mut work[..n]);
-    let converged = sized_decompose(v, d, e, n);
-    for x in d.iter_mut() {
-        *x *= up;
-    }
-    converged
+    SymmetricKernels::new(n).symmetric_eigen(a, vectors, values, work)
+}
+
+/// [`SymmetricKernels::is_positive_definite`] for one matrix of order `n` (as
+/// [`symmetric_eigen`]).
+#[cfg(test)]
+pub fn is_positive_definite(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
+    SymmetricKernels::new(n).is_positive_definite(a, scratch)
 }
 
 /// `(2⁻ᵏ, 2ᵏ)` with `2ᵏ ≤ x < 2ᵏ⁺¹` for finite `x > 0` (`k` clamped to `±1020`, so that
@@ -93,28 +170,41 @@ fn power_of_two_scale(x: f64) -> (f64, f64) {
     (power(-k), power(k))
 }
 
-/// [`decompose`] with `n` a compile-time constant for the small orders.
-fn sized_decompose(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
-    // The stage blocks' components are small (mostly 2 to 9 variables), where loop
-    // control costs as much as the arithmetic; each small order therefore gets its own
-    // copy of the algorithm with `n` a constant, whose loops the compiler unrolls. The
-    // arithmetic is the same in every copy.
-    match n {
-        1 => decompose(v, d, e, 1),
-        2 => decompose(v, d, e, 2),
-        3 => decompose(v, d, e, 3),
-        4 => decompose(v, d, e, 4),
-        5 => decompose(v, d, e, 5),
-        6 => decompose(v, d, e, 6),
-        7 => decompose(v, d, e, 7),
-        8 => decompose(v, d, e, 8),
-        9 => decompose(v, d, e, 9),
-        _ => decompose(v, d, e, n),
+/// [`SymmetricKernels::symmetric_eigen`] of order `n` (see [`Order`]): the scaling, then
+/// [`tridiagonalize`] and [`diagonalize`], all in one function, so that a constant order
+/// propagates into every loop bound. Instantiated whole, rather than only the two phases
+/// behind the scaling, it takes about 12 % fewer instructions at orders 3 to 8 and 0.5 %
+/// fewer at orders 10 to 42 (callgrind, 2026-12-22): the compiler also sees the slices'
+/// lengths `n²` and `n`.
+fn eigen<O: Order>(
+    a: &[f64],
+    n: usize,
+    vectors: &mut [f64],
+    values: &mut [f64],
+    work: &mut [f64],
+) -> bool {
+    let n = O::of(n).n();
+    if n == 0 {
+        return true;
     }
+    if !a[..n * n].iter().all(|x| x.is_finite()) {
+        return false;
+    }
+    let largest = a[..n * n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (down, up) = power_of_two_scale(largest);
+    let v = &mut vectors[..n * n];
+    for (x, &y) in v.iter_mut().zip(&a[..n * n]) {
+        *x = y * down;
+    }
+    let (d, e) = (&mut values[..n], &mut work[..n]);
+    let converged = decompose(v, d, e, n);
+    for x in d.iter_mut() {
+        *x *= up;
+    }
+    converged
 }
 
-/// [`tridiagonalize`] then [`diagonalize`], inlined into each caller so that a constant
-/// `n` propagates into every loop bound.
+/// [`tridiagonalize`] then [`diagonalize`].
 #[inline(always)]
 fn decompose(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
     tridiagonalize(v, d, e, n);
@@ -307,50 +397,42 @@ fn diagonalize(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
     d.iter().all(|x| x.is_finite())
 }
 
-/// Whether the symmetric `n × n` matrix `a` (column-major) is positive definite, by
-/// attempting its Cholesky factorisation `A = L Lᵀ` ([`crate::dense::cholesky`] with
-/// positive pivots) in `scratch` (`n² + n` entries): it exists, with positive pivots,
-/// exactly for positive definite matrices. `a` is not modified; non-finite entries give
-/// `false` (they make a pivot infinite or NaN).
-pub fn is_positive_definite(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
-    // One copy per small order, as in `symmetric_eigen`.
-    match n {
-        1 => cholesky_succeeds(a, 1, scratch),
-        2 => cholesky_succeeds(a, 2, scratch),
-        3 => cholesky_succeeds(a, 3, scratch),
-        4 => cholesky_succeeds(a, 4, scratch),
-        5 => cholesky_succeeds(a, 5, scratch),
-        6 => cholesky_succeeds(a, 6, scratch),
-        7 => cholesky_succeeds(a, 7, scratch),
-        8 => cholesky_succeeds(a, 8, scratch),
-        9 => cholesky_succeeds(a, 9, scratch),
-        _ => cholesky_succeeds_wide(a, n, scratch),
-    }
-}
-
-/// [`cholesky_succeeds`] for the larger orders, compiled for 256-bit vectors (AVX2) when
-/// the CPU running the solver has them (as the Riccati recursion's kernels are, see
-/// `qp::riccati::recursion`); the same bits either way.
-fn cholesky_succeeds_wide(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        #[target_feature(enable = "avx2")]
-        fn avx2(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
-            cholesky_succeeds(a, n, scratch)
-        }
-        // SAFETY: the CPU has AVX2 (checked above).
-        return unsafe { avx2(a, n, scratch) };
-    }
-    cholesky_succeeds(a, n, scratch)
-}
-
-/// The body of [`is_positive_definite`], inlined into each caller so that a constant `n`
-/// propagates into every loop bound.
+/// The Cholesky test of order `n` (see [`SymmetricKernels::is_positive_definite`] and
+/// [`Order`]): a copy of `a` factorised in `scratch`, inlined into each instruction-set
+/// version (see [`wide`]).
 #[inline(always)]
-fn cholesky_succeeds(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
+fn cholesky_succeeds<O: Order>(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
+    let n = O::of(n).n();
     let (l, inverse_diagonal) = scratch[..n * n + n].split_at_mut(n * n);
     l.copy_from_slice(&a[..n * n]);
     cholesky(l, n, 0, n, Pivots::Positive, inverse_diagonal)
+}
+
+/// The Cholesky test compiled for 256-bit vectors (AVX2) where the CPU running the solver
+/// has them, chosen once by [`SymmetricKernels::new`]; the same bits either way (the
+/// summation order is fixed by the code, see `crate::dense`).
+mod wide {
+    use super::{CholeskyKernel, Order};
+
+    /// [`super::cholesky_succeeds`] for order `O`, with AVX2 where the CPU has it.
+    pub fn cholesky_succeeds<O: Order>() -> CholeskyKernel {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return avx2::<O>;
+        }
+        super::cholesky_succeeds::<O>
+    }
+
+    /// [`super::cholesky_succeeds`] with AVX2.
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    fn avx2<O: Order>(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
+        #[target_feature(enable = "avx2")]
+        fn compiled<O: Order>(a: &[f64], n: usize, scratch: &mut [f64]) -> bool {
+            super::cholesky_succeeds::<O>(a, n, scratch)
+        }
+        // SAFETY: `cholesky_succeeds` selects this function only on CPUs with AVX2.
+        unsafe { compiled::<O>(a, n, scratch) }
+    }
 }
 
 /// `out = V diag(λ) Vᵀ` for an `n × n` column-major `v`; `out` is `n²`, column-major.
@@ -502,6 +584,42 @@ mod tests {
                 }
                 assert_decomposes(&sparse, n);
             }
+        }
+    }
+
+    #[test]
+    fn every_constant_order_computes_the_bits_of_the_run_time_one() {
+        use crate::shape::LARGEST_CONST_ORDER;
+        for n in 1..=LARGEST_CONST_ORDER {
+            let constant = SymmetricKernels::new(n);
+            let run_time = <SymmetricKernels as OrderGeneric>::instantiate(n);
+            let a = pseudo_random_symmetric(n, 300 + n as u64);
+            let mut spd = a.clone();
+            for i in 0..n {
+                // Diagonally dominant (Gershgorin), so positive definite.
+                spd[i + i * n] += 4.0 * n as f64;
+            }
+            for m in [&a, &spd] {
+                let mut out = [(); 2].map(|_| (vec![0.0; n * n], vec![0.0; n], vec![0.0; n]));
+                for (kernels, (v, l, w)) in [constant, run_time].iter().zip(&mut out) {
+                    assert!(kernels.symmetric_eigen(m, v, l, w));
+                }
+                let bits = |(v, l, _): &(Vec<f64>, Vec<f64>, Vec<f64>)| -> Vec<u64> {
+                    v.iter().chain(l).map(|x| x.to_bits()).collect()
+                };
+                assert_eq!(bits(&out[0]), bits(&out[1]), "n = {n}");
+                let mut scratch = [(); 2].map(|_| vec![0.0; n * n + n]);
+                let pd = [
+                    constant.is_positive_definite(m, &mut scratch[0]),
+                    run_time.is_positive_definite(m, &mut scratch[1]),
+                ];
+                assert_eq!(pd[0], pd[1], "n = {n}");
+                if pd[0] {
+                    let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&scratch[0]), bits(&scratch[1]), "n = {n}");
+                }
+            }
+            assert!(constant.is_positive_definite(&spd, &mut vec![0.0; n * n + n]));
         }
     }
 

@@ -11,7 +11,7 @@
 use crate::prelude::*;
 
 use super::settings::Regularization;
-use crate::linalg::{is_positive_definite, symmetric_eigen};
+use crate::linalg::SymmetricKernels;
 use crate::model::Sparsity;
 
 /// The connected components of an `n × n` symmetric sparsity pattern.
@@ -118,6 +118,9 @@ pub fn decouple_fixed(block: &mut [f64], n: usize, fixed: impl Fn(usize) -> bool
 pub struct BlockConvexifier {
     n: usize,
     components: Components,
+    /// The eigen-decomposition and Cholesky test of each component's order, chosen once
+    /// here rather than on every call (see `crate::linalg`).
+    kernels: Vec<SymmetricKernels>,
     sub: Vec<f64>,
     vectors: Vec<f64>,
     lambda: Vec<f64>,
@@ -127,13 +130,19 @@ pub struct BlockConvexifier {
 }
 
 impl BlockConvexifier {
-    /// Scratch space for `n × n` blocks with the given pattern.
+    /// Scratch space for `n × n` blocks with the given pattern, and the kernels of its
+    /// components' orders.
     pub fn new(pattern: &Sparsity, n: usize) -> Self {
         let components = Components::of(pattern, n);
         let m = components.largest();
+        let kernels = components
+            .iter()
+            .map(|members| SymmetricKernels::new(members.len()))
+            .collect();
         Self {
             n,
             components,
+            kernels,
             sub: vec![0.0; m * m],
             vectors: vec![0.0; m * m],
             lambda: vec![0.0; m],
@@ -161,11 +170,12 @@ impl BlockConvexifier {
             let members =
                 &self.components.members[self.components.starts[c]..self.components.starts[c + 1]];
             let m = members.len();
+            let kernels = self.kernels[c];
             // Most blocks are positive definite; a Cholesky factorisation proves it at a
             // fraction of the cost of the eigen-decomposition. A component of every
             // variable (`members = 0..n`) is the block itself, tested without a copy.
             if m == n {
-                if is_positive_definite(block, n, &mut self.rebuilt) {
+                if kernels.is_positive_definite(block, &mut self.rebuilt) {
                     continue;
                 }
                 self.sub[..n * n].copy_from_slice(&block[..n * n]);
@@ -175,14 +185,13 @@ impl BlockConvexifier {
                         self.sub[i + j * m] = block[gi + gj * n];
                     }
                 }
-                if is_positive_definite(&self.sub, m, &mut self.rebuilt) {
+                if kernels.is_positive_definite(&self.sub, &mut self.rebuilt) {
                     continue;
                 }
             }
             let scale = self.sub[..m * m].iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            if !symmetric_eigen(
+            if !kernels.symmetric_eigen(
                 &self.sub,
-                m,
                 &mut self.vectors,
                 &mut self.lambda,
                 &mut self.work,
