@@ -149,8 +149,9 @@ pub trait OrderGeneric {
 /// `K` instantiated for order `n`: with [`Const<n>`](Const) for `1 ≤ n ≤ 9`, with the
 /// run-time order (`usize`) otherwise. Called at set-up; the caller keeps the result.
 ///
-/// Up to order 9 the loop control that a constant order removes costs about as much as the
-/// arithmetic; above it the arithmetic dominates and each further copy only adds code.
+/// The orders of the convexifier's components are mostly 2 to 9, where the loop control
+/// that a constant order removes costs about as much as the arithmetic; the arithmetic
+/// grows as `n³` and the loop control as `n²`, so each further copy would mostly add code.
 pub fn for_order<K: OrderGeneric>(n: usize) -> K::Kernel {
     match n {
         1 => K::instantiate(Const::<1>::of(n)),
