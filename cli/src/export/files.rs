@@ -476,7 +476,9 @@ pub fn controller_rs(i: &Inputs<'_>) -> String {
         /// The parameters of `controller.toml` (`params`), the same on every stage.
         pub const PARAMS: [f64; NP] = #default_params;
 
-        /// The initial state of the example's closed loop (`example.x0`).
+        /// The initial state of the example's closed loop (`example.x0`; the user's numbers,
+        /// which may be close to a named constant such as π).
+        #[allow(clippy::approx_constant)]
         pub const EXAMPLE_X0: [f64; NX] = #x0;
 
         /// The number of steps of the example's closed loop (`example.steps`).
@@ -771,8 +773,11 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
 
         /// The controller of the built-in configuration (`controller.toml` at export time),
         /// or NULL with `*error` set (if `error` is not NULL).
+        ///
+        /// # Safety
+        /// `error` is NULL or points to a writable `int32_t`.
         #[no_mangle]
-        pub extern "C" fn #new(error: *mut i32) -> *mut Controller {
+        pub unsafe extern "C" fn #new(error: *mut i32) -> *mut Controller {
             let mut made = std::ptr::null_mut();
             let code = guarded(|| match controller() {
                 Ok(c) => {
@@ -879,6 +884,15 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
             guarded(|| unsafe { step_with(controller, x, params, NP, u, report, Controller::step) })
         }
 
+        /// `Controller::step` or `Controller::step_with_stage_params`: state, parameters,
+        /// control out.
+        type StepFn = fn(
+            &mut Controller,
+            &[f64],
+            &[f64],
+            &mut [f64],
+        ) -> Result<#krate::nmpc_runtime::StepReport, #krate::nmpc_runtime::ControllerError>;
+
         /// A step's pointer checks, the step `step` (`Controller::step` or
         /// `Controller::step_with_stage_params`) over `params_len` parameters, and the
         /// control and report written to C; returns the step's code.
@@ -893,12 +907,7 @@ pub fn ffi_rs(i: &Inputs<'_>) -> String {
             params_len: usize,
             u: *mut f64,
             report: *mut #report,
-            step: fn(
-                &mut Controller,
-                &[f64],
-                &[f64],
-                &mut [f64],
-            ) -> Result<#krate::nmpc_runtime::StepReport, #krate::nmpc_runtime::ControllerError>,
+            step: StepFn,
         ) -> i32 {
             let (Some(c), Some(x), Some(p)) = (
                 unsafe { controller.as_mut() },
