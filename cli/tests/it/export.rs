@@ -317,18 +317,11 @@ int main(void) {
 }
 "#;
 
-/// Heap use of the C ABI: the program's own `malloc`, `calloc`, `realloc` and
-/// `posix_memalign`/`aligned_alloc` (which take precedence over glibc's when linked into the
-/// executable, and forward to glibc's `__libc_*` functions) count every allocation; a
-/// controller is built (it allocates), then 40 steps and bound changes allocate nothing.
-const C_ALLOCATIONS_TEST: &str = r#"
-#define _GNU_SOURCE
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include "holonomic_controller.h"
-
-extern void *__libc_malloc(size_t);
+/// The C test programs' allocation counter (in place of their `@ALLOCATION_COUNTER@`):
+/// the program's own `malloc`, `calloc`, `realloc` and `posix_memalign`/`aligned_alloc`
+/// (which take precedence over glibc's when linked into the executable, and forward to
+/// glibc's `__libc_*` functions) count every allocation in `allocations`.
+const C_ALLOCATION_COUNTER: &str = r#"extern void *__libc_malloc(size_t);
 extern void *__libc_calloc(size_t, size_t);
 extern void *__libc_realloc(void *, size_t);
 extern void *__libc_memalign(size_t, size_t);
@@ -343,6 +336,18 @@ int posix_memalign(void **p, size_t a, size_t n) {
     *p = __libc_memalign(a, n);
     return *p == NULL ? 12 : 0;
 }
+"#;
+
+/// Heap use of the C ABI, counted by [`C_ALLOCATION_COUNTER`]: a controller is built (it
+/// allocates), then 40 steps and bound changes allocate nothing.
+const C_ALLOCATIONS_TEST: &str = r#"
+#define _GNU_SOURCE
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "holonomic_controller.h"
+
+@ALLOCATION_COUNTER@
 
 int main(void) {
     int32_t error = -1;
@@ -597,8 +602,8 @@ pub(crate) fn assert_violations_match(output: &str, reference: &[String]) {
 /// configuration texts of [`soft_config`] and [`hard_config`]): prints the report and every
 /// violated side of each step of [`VIOLATION_STEPS`] (for [`violations_reference`]), checks
 /// `_get_violation`'s error paths and that reading a violation agrees with the report, and
-/// counts the allocations of the steps and reads (the program's own `malloc` and friends,
-/// as in [`C_ALLOCATIONS_TEST`]), printed as `allocations in steps: n`.
+/// counts the allocations of the steps and reads ([`C_ALLOCATION_COUNTER`]), printed as
+/// `allocations in steps: n`.
 const C_VIOLATIONS_TEST: &str = r#"
 #define _GNU_SOURCE
 #include <math.h>
@@ -607,21 +612,7 @@ const C_VIOLATIONS_TEST: &str = r#"
 #include <string.h>
 #include "holonomic_controller.h"
 
-extern void *__libc_malloc(size_t);
-extern void *__libc_calloc(size_t, size_t);
-extern void *__libc_realloc(void *, size_t);
-extern void *__libc_memalign(size_t, size_t);
-
-static unsigned long allocations = 0;
-void *malloc(size_t n) { allocations++; return __libc_malloc(n); }
-void *calloc(size_t n, size_t m) { allocations++; return __libc_calloc(n, m); }
-void *realloc(void *p, size_t n) { allocations++; return __libc_realloc(p, n); }
-void *aligned_alloc(size_t a, size_t n) { allocations++; return __libc_memalign(a, n); }
-int posix_memalign(void **p, size_t a, size_t n) {
-    allocations++;
-    *p = __libc_memalign(a, n);
-    return *p == NULL ? 12 : 0;
-}
+@ALLOCATION_COUNTER@
 
 #define CHECK(cond) do { if (!(cond)) { printf("FAILED: %s (line %d)\n", #cond, __LINE__); return 1; } } while (0)
 
@@ -874,7 +865,11 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
     );
     assert_eq!(out.trim(), "ok");
     // And its heap use: allocations when it is built, none in a step.
-    std::fs::write(dir.join("allocations_test.c"), C_ALLOCATIONS_TEST).unwrap();
+    std::fs::write(
+        dir.join("allocations_test.c"),
+        C_ALLOCATIONS_TEST.replace("@ALLOCATION_COUNTER@", C_ALLOCATION_COUNTER),
+    )
+    .unwrap();
     let out = build_and_run_c(
         &dir,
         "thesis-holonomic",
@@ -921,6 +916,7 @@ fn the_thesis_holonomic_model_exports_and_matches_the_macro_path() {
     // And the violations of soft and hard state bounds, reported as the runtime's
     // `Controller` reports them for the same configurations and states, without allocating.
     let program = C_VIOLATIONS_TEST
+        .replace("@ALLOCATION_COUNTER@", C_ALLOCATION_COUNTER)
         .replace("@SOFT@", &c_string_literal(&soft_config()))
         .replace("@HARD@", &c_string_literal(&hard_config()));
     std::fs::write(dir.join("violations_test.c"), program).unwrap();
