@@ -25,19 +25,22 @@ use nmpc_models::zoo::{self, chain, ColdStart, Problem};
 fn variants() -> Vec<(&'static str, SqpSettings)> {
     let d = SqpSettings::default();
     if std::env::args().any(|a| a == "--rti") {
-        if std::env::args().any(|a| a == "--cost-only") {
-            let rti = SqpSettings {
-                mode: nmpc::SqpMode::RealTimeIteration,
-                hessian: HessianApproximation::CostOnly,
-                ..d
-            };
-            return vec![("cost-only RTI", rti)];
-        }
+        let cost_only = std::env::args().any(|a| a == "--cost-only");
         let rti = SqpSettings {
             mode: nmpc::SqpMode::RealTimeIteration,
+            hessian: if cost_only {
+                HessianApproximation::CostOnly
+            } else {
+                d.hessian
+            },
             ..d
         };
-        return vec![("default RTI", rti)];
+        let name = if cost_only {
+            "cost-only RTI"
+        } else {
+            "default RTI"
+        };
+        return vec![(name, rti)];
     }
     let with = |h, g, r| SqpSettings {
         hessian: h,

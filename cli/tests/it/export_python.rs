@@ -26,6 +26,17 @@ use super::export::{
 /// against the module), pinned so that runs are repeatable.
 const REQUIREMENTS: [&str; 3] = ["maturin==1.16.0", "numpy==2.4.6", "mypy==2.5.0"];
 
+/// The scripts' check that a call raises (in place of their `@RAISES@`): `f(*args)` raises
+/// `exc` with `message` in its text.
+const PY_RAISES: &str = r#"def raises(exc, message, f, *args):
+    try:
+        f(*args)
+    except exc as e:
+        assert message in str(e), f"{e!r} does not say {message!r}"
+    else:
+        raise AssertionError(f"{f.__name__}{args} did not raise {exc.__name__}")
+"#;
+
 /// The API and error paths of the module, from Python; argv holds `Name:code` for each
 /// runtime status, in the order of `SolveStatus::ALL`. Prints `ok` at the end.
 const API_TEST: &str = r#"
@@ -67,13 +78,7 @@ u2, _ = c.step([1.0, -0.5, 0.3], list(hc.PARAMS))
 u3, _ = hc.Controller().step((1, -0.5, 0.3), np.array(hc.PARAMS))
 assert u2.tolist() == u.tolist() == u3.tolist(), (u, u2, u3)
 
-def raises(exc, message, f, *args):
-    try:
-        f(*args)
-    except exc as e:
-        assert message in str(e), f"{e!r} does not say {message!r}"
-    else:
-        raise AssertionError(f"{f.__name__}{args} did not raise {exc.__name__}")
+@RAISES@
 
 # Bad input: ValueError (wrong length, non-finite), TypeError (not numbers); nothing solved.
 raises(ValueError, "x must have 3 entries, got 2", c.step, [1.0, 2.0])
@@ -210,13 +215,7 @@ for arg in sys.argv[3:]:
             f"side={SIDES.index(v.side)} amount={v.amount!r} soft={int(v.soft)}"
         )
 
-def raises(exc, message, f, *args):
-    try:
-        f(*args)
-    except exc as e:
-        assert message in str(e), f"{e!r} does not say {message!r}"
-    else:
-        raise AssertionError(f"{f.__name__}{args} did not raise {exc.__name__}")
+@RAISES@
 
 # Texts that are no configuration of this controller, or do not fit the model.
 raises(ValueError, "not a configuration of this controller", hc.Controller.from_toml, "horizon = [")
@@ -315,7 +314,7 @@ fn the_thesis_holonomic_model_runs_from_python_and_matches_the_macro_path() {
 
     // The API and its error paths.
     let script = base.join(format!("{name}-api.py"));
-    std::fs::write(&script, API_TEST).unwrap();
+    std::fs::write(&script, API_TEST.replace("@RAISES@", PY_RAISES)).unwrap();
     let statuses = SolveStatus::ALL.map(|s| format!("{s}:{}", s.code()));
     let out = run(Command::new(&python).arg(&script).args(statuses));
     assert_eq!(out.trim(), "ok");
@@ -323,7 +322,7 @@ fn the_thesis_holonomic_model_runs_from_python_and_matches_the_macro_path() {
     // Soft and hard state bounds: the reports and violations of the runtime's `Controller`
     // for the same configuration texts and states.
     let script = base.join(format!("{name}-violations.py"));
-    std::fs::write(&script, VIOLATIONS_TEST).unwrap();
+    std::fs::write(&script, VIOLATIONS_TEST.replace("@RAISES@", PY_RAISES)).unwrap();
     let (soft, hard) = (
         base.join(format!("{name}-soft.toml")),
         base.join(format!("{name}-hard.toml")),
